@@ -1,0 +1,44 @@
+//! The `met` binary: a thin clap front over the library. Each subcommand's flags and doc
+//! comments (which are its `--help`) live beside its implementation in `met::<subcommand>`.
+
+use clap::{Parser, Subcommand};
+
+/// Segment 3D triangle meshes into semantic parts with MeT, the graph transformer of
+/// Vecchio et al.
+#[derive(Parser)]
+#[command(name = "met", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Turn a folder of labelled meshes into safetensors bundles and a manifest.
+    Prep(met::prep::PrepArgs),
+    /// Show what a bundle holds: shapes, faces, clusters, label histogram.
+    Inspect(met::inspect::InspectArgs),
+    /// Train a MeT model on prepared bundles.
+    Train(met::train::TrainArgs),
+    /// Score a trained model on prepared bundles.
+    Eval(met::eval::EvalArgs),
+    /// Label every face of a mesh (OBJ, PLY or OFF) with a trained model.
+    Predict(met::predict::PredictArgs),
+}
+
+fn main() -> anyhow::Result<()> {
+    let cli = Cli::parse();
+    let result = match &cli.command {
+        Command::Prep(a) => met::prep::run(a),
+        Command::Inspect(a) => met::inspect::run(a),
+        Command::Train(a) => met::train::run(a),
+        Command::Eval(a) => met::eval::run(a),
+        Command::Predict(a) => met::predict::run(a),
+    };
+    if let Err(e) = result {
+        // One line, naming the file and the problem; no backtrace for user errors.
+        eprintln!("met: {e}");
+        std::process::exit(1);
+    }
+    Ok(())
+}

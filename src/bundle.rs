@@ -1,0 +1,342 @@
+//! The prepared-mesh bundle: one `.safetensors` file per mesh (DESIGN.md section 4).
+//!
+//! Tensors are stored padded to `N` rows (default 2412) so that a batch is a plain stack;
+//! `vertices`/`faces` hold the simplified, standardised mesh itself. The dense N x N masks are
+//! never stored: they are rebuilt from `neighbors`, `cluster` and `valid` when a batch is built.
+
+use crate::error::{Error, Result};
+use safetensors::tensor::{Dtype, SafeTensors, TensorView};
+use std::collections::HashMap;
+use std::path::Path;
+
+/// Value of the `format` metadata key.
+pub const FORMAT: &str = "met-bundle";
+/// Bundle schema version written by this build.
+pub const VERSION: u32 = 1;
+
+/// Safetensors metadata of a bundle.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct BundleMeta {
+    pub version: u32,
+    /// Mesh path relative to the data set root.
+    pub source: String,
+    /// `train`, `test`, ... (the folder of the bundle).
+    pub split: String,
+    pub num_faces: usize,
+    pub num_vertices: usize,
+    pub num_clusters: usize,
+    pub eigenvectors: usize,
+    pub lambda: f64,
+}
+
+/// One prepared mesh. Row-major flat buffers; shapes in the field docs.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Bundle {
+    pub meta: BundleMeta,
+    /// Padded size N (rows of every per-face tensor).
+    pub n: usize,
+    /// Neighbour table width K (max dual-graph degree, at least 3).
+    pub k: usize,
+    /// features: [N, 12 + E]  (v1 v2 v3 normal eigvecs; zero rows for padding)
+    pub features: Vec<f32>,
+    /// neighbors: [N, K]  dual-graph neighbours, -1 padded
+    pub neighbors: Vec<i64>,
+    /// cluster: [N]  cluster id in 0..M, -1 for padding
+    pub cluster: Vec<i64>,
+    /// valid: [N]  1 for real faces
+    pub valid: Vec<u8>,
+    /// area: [N]  face area in standardised coordinates, 0 for padding
+    pub area: Vec<f32>,
+    /// labels: [N]  0-based class, -1 for padding or unlabelled
+    pub labels: Vec<i64>,
+    /// vertices: [V, 3]  simplified, standardised mesh
+    pub vertices: Vec<f32>,
+    /// faces: [F, 3]
+    pub faces: Vec<i64>,
+}
+
+impl Bundle {
+    /// Width of a feature row, 12 + E.
+    pub fn feature_dim(&self) -> usize {
+        12 + self.meta.eigenvectors
+    }
+
+    pub fn num_faces(&self) -> usize {
+        self.meta.num_faces
+    }
+
+    /// Check that every tensor has the shape the schema and the metadata say.
+    pub fn validate(&self) -> std::result::Result<(), String> {
+        let (n, k, f, d) = (self.n, self.k, self.meta.num_faces, self.feature_dim());
+        let checks = [
+            ("features", self.features.len(), n * d),
+            ("neighbors", self.neighbors.len(), n * k),
+            ("cluster", self.cluster.len(), n),
+            ("valid", self.valid.len(), n),
+            ("area", self.area.len(), n),
+            ("labels", self.labels.len(), n),
+            ("vertices", self.vertices.len(), self.meta.num_vertices * 3),
+            ("faces", self.faces.len(), f * 3),
+        ];
+        for (name, got, want) in checks {
+            if got != want {
+                return Err(format!("tensor `{name}` has {got} values, expected {want}"));
+            }
+        }
+        if f > n {
+            return Err(format!("num_faces {f} exceeds padded size {n}"));
+        }
+        let m = self.meta.num_clusters as i64;
+        for i in 0..n {
+            let real = i < f;
+            if (self.valid[i] == 1) != real {
+                return Err(format!("`valid` must mark exactly the first {f} rows"));
+            }
+            let c = self.cluster[i];
+            if real && !(0..m).contains(&c) || !real && c != -1 {
+                return Err(format!("cluster id {c} of row {i} out of range 0..{m}"));
+            }
+            for &j in &self.neighbors[i * k..(i + 1) * k] {
+                if j < -1 || j >= f as i64 {
+                    return Err(format!("neighbour {j} of row {i} out of range"));
+                }
+            }
+        }
+        if self.features.iter().any(|x| !x.is_finite()) {
+            return Err("features hold NaN or infinite values".into());
+        }
+        Ok(())
+    }
+
+    /// Serialise to safetensors bytes.
+    pub fn to_bytes(&self) -> Result<Vec<u8>> {
+        let (n, k, d) = (self.n, self.k, self.feature_dim());
+        let f = self.meta.num_faces;
+        let v = self.meta.num_vertices;
+        let bufs: Vec<(&str, Dtype, Vec<usize>, Vec<u8>)> = vec![
+            (
+                "features",
+                Dtype::F32,
+                vec![n, d],
+                le_bytes(&self.features, |x| x.to_le_bytes()),
+            ),
+            (
+                "neighbors",
+                Dtype::I64,
+                vec![n, k],
+                le_bytes(&self.neighbors, |x| x.to_le_bytes()),
+            ),
+            (
+                "cluster",
+                Dtype::I64,
+                vec![n],
+                le_bytes(&self.cluster, |x| x.to_le_bytes()),
+            ),
+            ("valid", Dtype::U8, vec![n], self.valid.clone()),
+            (
+                "area",
+                Dtype::F32,
+                vec![n],
+                le_bytes(&self.area, |x| x.to_le_bytes()),
+            ),
+            (
+                "labels",
+                Dtype::I64,
+                vec![n],
+                le_bytes(&self.labels, |x| x.to_le_bytes()),
+            ),
+            (
+                "vertices",
+                Dtype::F32,
+                vec![v, 3],
+                le_bytes(&self.vertices, |x| x.to_le_bytes()),
+            ),
+            (
+                "faces",
+                Dtype::I64,
+                vec![f, 3],
+                le_bytes(&self.faces, |x| x.to_le_bytes()),
+            ),
+        ];
+        let views = bufs
+            .iter()
+            .map(|(name, dt, shape, data)| {
+                TensorView::new(*dt, shape.clone(), data).map(|t| (name.to_string(), t))
+            })
+            .collect::<std::result::Result<Vec<_>, _>>()
+            .map_err(|e| Error::invalid(format!("bundle serialisation: {e}")))?;
+        let m = &self.meta;
+        let meta: HashMap<String, String> = [
+            ("format", FORMAT.to_string()),
+            ("version", m.version.to_string()),
+            ("source", m.source.clone()),
+            ("split", m.split.clone()),
+            ("num_faces", m.num_faces.to_string()),
+            ("num_vertices", m.num_vertices.to_string()),
+            ("num_clusters", m.num_clusters.to_string()),
+            ("eigenvectors", m.eigenvectors.to_string()),
+            ("lambda", m.lambda.to_string()),
+        ]
+        .into_iter()
+        .map(|(a, b)| (a.to_string(), b))
+        .collect();
+        safetensors::serialize(views, Some(meta))
+            .map_err(|e| Error::invalid(format!("bundle serialisation: {e}")))
+    }
+
+    /// Write the bundle atomically (temp file + rename).
+    pub fn save(&self, path: &Path) -> Result<()> {
+        self.validate().map_err(|e| Error::input(path, e))?;
+        crate::atomic::write_bytes(path, &self.to_bytes()?)
+    }
+
+    /// Parse and validate bundle bytes; `path` only names the file in errors.
+    pub fn from_bytes(bytes: &[u8], path: &Path) -> Result<Self> {
+        let bad = |msg: String| Error::input(path, format!("not a valid met bundle: {msg}"));
+        let (_, header) = SafeTensors::read_metadata(bytes).map_err(|e| bad(format!("{e}")))?;
+        let st = SafeTensors::deserialize(bytes).map_err(|e| bad(format!("{e}")))?;
+        let md = header.metadata().clone().unwrap_or_default();
+        let get = |key: &str| {
+            md.get(key)
+                .ok_or_else(|| bad(format!("metadata `{key}` missing")))
+        };
+        if get("format")? != FORMAT {
+            return Err(bad(format!("metadata format is not `{FORMAT}`")));
+        }
+        let num = |key: &str| -> Result<usize> {
+            get(key)?
+                .parse()
+                .map_err(|_| bad(format!("metadata `{key}` is not a number")))
+        };
+        let meta = BundleMeta {
+            version: num("version")? as u32,
+            source: get("source")?.clone(),
+            split: get("split")?.clone(),
+            num_faces: num("num_faces")?,
+            num_vertices: num("num_vertices")?,
+            num_clusters: num("num_clusters")?,
+            eigenvectors: num("eigenvectors")?,
+            lambda: get("lambda")?
+                .parse()
+                .map_err(|_| bad("metadata `lambda`".into()))?,
+        };
+        if meta.version > VERSION {
+            return Err(bad(format!(
+                "bundle version {} is newer than this met ({VERSION})",
+                meta.version
+            )));
+        }
+        let tensor = |name: &str, dt: Dtype, rank: usize| -> Result<(Vec<usize>, &[u8])> {
+            let t = st
+                .tensor(name)
+                .map_err(|_| bad(format!("tensor `{name}` missing")))?;
+            if t.dtype() != dt || t.shape().len() != rank {
+                return Err(bad(format!(
+                    "tensor `{name}` must be {dt:?} of rank {rank}"
+                )));
+            }
+            Ok((t.shape().to_vec(), t.data()))
+        };
+        let (fs, fd) = tensor("features", Dtype::F32, 2)?;
+        let (ns, nd) = tensor("neighbors", Dtype::I64, 2)?;
+        let b = Bundle {
+            n: fs[0],
+            k: ns[1],
+            features: from_le(fd, f32::from_le_bytes),
+            neighbors: from_le(nd, i64::from_le_bytes),
+            cluster: from_le(tensor("cluster", Dtype::I64, 1)?.1, i64::from_le_bytes),
+            valid: tensor("valid", Dtype::U8, 1)?.1.to_vec(),
+            area: from_le(tensor("area", Dtype::F32, 1)?.1, f32::from_le_bytes),
+            labels: from_le(tensor("labels", Dtype::I64, 1)?.1, i64::from_le_bytes),
+            vertices: from_le(tensor("vertices", Dtype::F32, 2)?.1, f32::from_le_bytes),
+            faces: from_le(tensor("faces", Dtype::I64, 2)?.1, i64::from_le_bytes),
+            meta,
+        };
+        if fs[1] != b.feature_dim() {
+            return Err(bad(format!(
+                "features have {} columns, metadata says 12 + {}",
+                fs[1], b.meta.eigenvectors
+            )));
+        }
+        b.validate().map_err(bad)?;
+        Ok(b)
+    }
+
+    /// Read and validate a bundle file.
+    pub fn load(path: &Path) -> Result<Self> {
+        let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+        Self::from_bytes(&bytes, path)
+    }
+}
+
+fn le_bytes<T: Copy, const W: usize>(xs: &[T], f: impl Fn(T) -> [u8; W]) -> Vec<u8> {
+    xs.iter().flat_map(|&x| f(x)).collect()
+}
+
+fn from_le<T, const W: usize>(bytes: &[u8], f: impl Fn([u8; W]) -> T) -> Vec<T> {
+    bytes
+        .chunks_exact(W)
+        .map(|c| f(c.try_into().unwrap()))
+        .collect()
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+
+    /// A two-triangle strip padded to N = 4, two clusters.
+    pub fn strip_bundle() -> Bundle {
+        let e = 2;
+        let (n, k, d) = (4, 3, 12 + e);
+        let mut features = vec![0f32; n * d];
+        for (i, x) in features.iter_mut().take(2 * d).enumerate() {
+            *x = (i as f32 * 0.37).sin();
+        }
+        Bundle {
+            meta: BundleMeta {
+                version: VERSION,
+                source: "train/strip.obj".into(),
+                split: "train".into(),
+                num_faces: 2,
+                num_vertices: 4,
+                num_clusters: 2,
+                eigenvectors: e,
+                lambda: 8.0,
+            },
+            n,
+            k,
+            features,
+            neighbors: vec![1, -1, -1, 0, -1, -1, -1, -1, -1, -1, -1, -1],
+            cluster: vec![0, 1, -1, -1],
+            valid: vec![1, 1, 0, 0],
+            area: vec![0.5, 0.5, 0.0, 0.0],
+            labels: vec![0, 1, -1, -1],
+            vertices: vec![0., 0., 0., 1., 0., 0., 0., 1., 0., 1., 1., 0.],
+            faces: vec![0, 1, 2, 2, 1, 3],
+        }
+    }
+
+    #[test]
+    fn round_trip() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("strip.safetensors");
+        let b = strip_bundle();
+        b.save(&p).unwrap();
+        assert_eq!(Bundle::load(&p).unwrap(), b);
+    }
+
+    #[test]
+    fn corrupt_bundle_is_a_clear_error() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("bad.safetensors");
+        std::fs::write(&p, b"not a safetensors file at all").unwrap();
+        let msg = Bundle::load(&p).unwrap_err().to_string();
+        assert!(
+            msg.contains("bad.safetensors") && msg.contains("not a valid met bundle"),
+            "{msg}"
+        );
+        let bytes = strip_bundle().to_bytes().unwrap();
+        std::fs::write(&p, &bytes[..bytes.len() / 2]).unwrap();
+        assert!(Bundle::load(&p).is_err());
+    }
+}

@@ -1,0 +1,24 @@
+//! `met`: semantic segmentation of triangle meshes with MeT (Vecchio et al., "MeT: A Graph
+//! Transformer for Semantic Segmentation of 3D Meshes"), on candle.
+//!
+//! The library is split by job: [`mesh`] reads, cleans and simplifies meshes; [`dataset`] finds
+//! labelled meshes in the supported layouts; [`features`] computes the per-face inputs of the
+//! model; [`bundle`] stores them; [`prep`] ties these into `met prep`; [`model`] is MeT itself;
+//! [`train`], [`eval`] and [`predict`] are the other subcommands. See `DESIGN.md` of the project
+//! for the contracts between them.
+
+pub mod atomic;
+pub mod bundle;
+pub mod dataset;
+pub mod error;
+pub mod eval;
+pub mod features;
+pub mod inspect;
+pub mod mesh;
+pub mod metrics;
+pub mod model;
+pub mod predict;
+pub mod prep;
+pub mod train;
+
+pub use error::{Error, Result};
