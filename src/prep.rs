@@ -28,6 +28,29 @@ impl Default for PrepSettings {
     }
 }
 
+/// One mesh run through the whole pipeline, with the map back to its input faces.
+#[derive(Debug, Clone)]
+pub struct PreparedMesh {
+    /// Labels are -1 when the mesh came without labels.
+    pub bundle: crate::bundle::Bundle,
+    /// input_to_face: [input faces]  the bundle face that carries each input face's label
+    /// (after cleaning and simplification; every input face gets one, degenerate ones too).
+    pub input_to_face: Vec<u32>,
+    /// The mesh as read from the file.
+    pub input: crate::mesh::InputMesh,
+}
+
+/// Prepare one unlabelled mesh file (OBJ, PLY or OFF) as `met predict` needs it.
+pub fn prepare_file(
+    path: &std::path::Path,
+    settings: &PrepSettings,
+) -> crate::Result<PreparedMesh> {
+    let _ = (path, settings);
+    Err(crate::Error::invalid(
+        "prep::prepare_file is not implemented yet",
+    ))
+}
+
 /// A mesh that failed to prepare, with the reason.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Failure {
@@ -43,6 +66,8 @@ pub struct Manifest {
     pub version: u32,
     /// Data set layout detected ("meshcnn", "coseg", "generic").
     pub layout: String,
+    /// Absolute path of the data set root that was prepared (for `.seseg` lookups in eval).
+    pub root: String,
     /// Class names, index = 0-based label.
     pub classes: Vec<String>,
     pub settings: PrepSettings,
