@@ -1,5 +1,15 @@
 //! Per-face model inputs (DESIGN.md section 3): dual graph, Laplacian eigenvectors, normals,
 //! standardised coordinates and connectivity-constrained Ward clusters.
+//!
+//! Files: [`standardise`] (coordinates to [-1, 1]), [`dual_graph`] (adjacency, areas,
+//! normals), [`laplacian`] and [`eigen`] (sparse shift-invert eigensolver on faer),
+//! [`ward`] (scikit-learn-compatible constrained Ward).
+
+pub mod dual_graph;
+pub mod eigen;
+pub mod laplacian;
+pub mod standardise;
+pub mod ward;
 
 use crate::mesh::Mesh;
 
@@ -35,14 +45,81 @@ pub struct Features {
     /// cluster: [F] ids 0..num_clusters, numbered by each cluster's smallest face
     pub cluster: Vec<u32>,
     pub num_clusters: usize,
-    /// The eigenvalues of the E eigenvectors kept.
+    /// The eigenvalues of the E eigenvectors kept. Fewer than E when the dual graph has fewer
+    /// than E + components faces; the eigenvector columns without an eigenvalue are zero.
     pub eigenvalues: Vec<f64>,
+    /// Connected components of the dual graph (one zero eigenvalue skipped per component).
+    pub num_components: usize,
 }
 
-/// Compute every feature of `mesh` (a cleaned, already simplified mesh).
+/// Width of a feature row: v1, v2, v3, normal, then E eigenvector entries.
+pub fn feature_width(settings: &FeatureSettings) -> usize {
+    12 + settings.eigenvectors
+}
+
+/// M = round(V / lambda) (ties to even, as Python's `round`), at least the number of
+/// components (one cluster per component at least) and at most the number of faces.
+pub fn cluster_count(
+    num_vertices: usize,
+    num_faces: usize,
+    components: usize,
+    lambda: f64,
+) -> usize {
+    let m = (num_vertices as f64 / lambda).round_ties_even() as usize;
+    m.max(components).max(1).min(num_faces)
+}
+
+/// Compute every feature of `mesh` (a cleaned, already simplified mesh). Single-threaded
+/// (callers parallelise over meshes). Errors on a mesh without faces, an out-of-range vertex
+/// index, non-finite coordinates, a zero-extent mesh, or bad settings.
 pub fn compute(mesh: &Mesh, settings: &FeatureSettings) -> crate::Result<Features> {
-    let _ = (mesh, settings);
-    Err(crate::Error::invalid(
-        "features::compute is not implemented yet",
-    ))
+    if !(settings.lambda.is_finite() && settings.lambda > 0.0) {
+        return Err(crate::Error::invalid(format!(
+            "lambda must be a positive number, got {}",
+            settings.lambda
+        )));
+    }
+    if mesh.faces.is_empty() {
+        return Err(crate::Error::invalid("mesh has no faces"));
+    }
+    let graph = dual_graph::DualGraph::new(&mesh.faces, mesh.vertices.len())?;
+    let vertices = standardise::standardise(&mesh.vertices)?;
+    let (area, normal) = dual_graph::face_geometry(&vertices, &mesh.faces);
+
+    let e = settings.eigenvectors;
+    let lap = laplacian::Laplacian::new(&graph);
+    let spectrum = eigen::smallest_nontrivial(&lap, e)?;
+
+    // rows t_i in f64: Ward runs on these, as sklearn ran on the float64 features.
+    let width = 12 + e;
+    let f = mesh.faces.len();
+    let mut rows = vec![0.0f64; f * width];
+    for (i, face) in mesh.faces.iter().enumerate() {
+        let row = &mut rows[i * width..(i + 1) * width];
+        for (c, &v) in face.iter().enumerate() {
+            row[3 * c..3 * c + 3].copy_from_slice(&vertices[v as usize]);
+        }
+        row[9..12].copy_from_slice(&normal[i]);
+        row[12..].copy_from_slice(&spectrum.vectors[i * e..(i + 1) * e]);
+    }
+
+    let num_clusters = cluster_count(
+        mesh.vertices.len(),
+        f,
+        graph.num_components,
+        settings.lambda,
+    );
+    let cluster = ward::ward_labels(&rows, width, &graph.neighbors, num_clusters);
+    let num_clusters = cluster.iter().max().map_or(0, |&m| m as usize + 1);
+
+    Ok(Features {
+        vertices,
+        features: rows.iter().map(|&x| x as f32).collect(),
+        neighbors: graph.neighbors,
+        area,
+        cluster,
+        num_clusters,
+        eigenvalues: spectrum.values,
+        num_components: graph.num_components,
+    })
 }

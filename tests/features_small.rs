@@ -1,0 +1,310 @@
+//! met::features::compute on hand-built meshes: the edge cases of the dual graph, the
+//! Laplacian (components, isolated faces, tiny graphs) and the cluster count.
+
+use met::features::{self, FeatureSettings};
+use met::mesh::Mesh;
+
+fn mesh(vertices: &[[f64; 3]], faces: &[[u32; 3]]) -> Mesh {
+    Mesh {
+        vertices: vertices.to_vec(),
+        faces: faces.to_vec(),
+    }
+}
+
+/// Cube: 8 vertices, 12 triangles, closed and manifold.
+fn cube() -> Mesh {
+    let v: Vec<[f64; 3]> = (0..8)
+        .map(|i| [(i & 1) as f64, ((i >> 1) & 1) as f64, ((i >> 2) & 1) as f64])
+        .collect();
+    let quads = [
+        [0, 2, 3, 1],
+        [4, 5, 7, 6],
+        [0, 1, 5, 4],
+        [2, 6, 7, 3],
+        [0, 4, 6, 2],
+        [1, 3, 7, 5],
+    ];
+    let faces: Vec<[u32; 3]> = quads
+        .iter()
+        .flat_map(|q| [[q[0], q[1], q[2]], [q[0], q[2], q[3]]])
+        .collect();
+    mesh(&v, &faces)
+}
+
+/// Checks shared by every case: shapes, finiteness, canonical cluster numbering.
+fn check(m: &Mesh, s: &FeatureSettings) -> features::Features {
+    let f = features::compute(m, s).unwrap();
+    let n = m.faces.len();
+    let width = 12 + s.eigenvectors;
+    assert_eq!(f.features.len(), n * width);
+    assert!(
+        f.features.iter().all(|x| x.is_finite()),
+        "NaN/inf in features"
+    );
+    assert!(f.area.iter().all(|x| x.is_finite()));
+    assert!(f.eigenvalues.iter().all(|x| x.is_finite() && *x > 1e-12));
+    assert!(f
+        .vertices
+        .iter()
+        .flatten()
+        .all(|x| (-1.0..=1.0).contains(x)));
+    assert_eq!(f.cluster.len(), n);
+    // ids 0..M-1, first seen in face order
+    let mut next = 0;
+    for &c in &f.cluster {
+        assert!(
+            c <= next,
+            "cluster ids not numbered by smallest face: {:?}",
+            f.cluster
+        );
+        if c == next {
+            next += 1;
+        }
+    }
+    assert_eq!(next as usize, f.num_clusters);
+    // each eigenvector column is unit (or zero padding) and its largest entry is positive
+    for j in 0..s.eigenvectors {
+        let col: Vec<f64> = (0..n)
+            .map(|i| f.features[i * width + 12 + j] as f64)
+            .collect();
+        let norm = col.iter().map(|x| x * x).sum::<f64>().sqrt();
+        if j < f.eigenvalues.len() {
+            assert!((norm - 1.0).abs() < 1e-5, "column {j} norm {norm}");
+            // largest-magnitude entry positive; on a symmetric graph the extreme entries tie
+            // up to rounding, so a positive entry within 1e-6 of the largest magnitude counts
+            let max_abs = col.iter().fold(0.0f64, |a, b| a.max(b.abs()));
+            let max_pos = col.iter().copied().fold(f64::MIN, f64::max);
+            assert!(max_pos >= max_abs - 1e-6, "column {j} not sign-canonical");
+        } else {
+            assert_eq!(norm, 0.0, "padding column {j} not zero");
+        }
+    }
+    f
+}
+
+#[test]
+fn single_triangle() {
+    let m = mesh(
+        &[[0.0, 0.0, 0.0], [2.0, 0.0, 0.0], [0.0, 1.0, 0.0]],
+        &[[0, 1, 2]],
+    );
+    let f = check(&m, &FeatureSettings::default());
+    assert_eq!(f.neighbors, vec![Vec::<u32>::new()]);
+    assert!(
+        f.eigenvalues.is_empty(),
+        "a single face has only the trivial eigenvalue"
+    );
+    assert_eq!(f.num_clusters, 1);
+    assert_eq!(&f.features[9..12], &[0.0, 0.0, 1.0]);
+    // standardised: x in [-1, 1], scale 1 -> area 1/2 * 2 * 1 = 1 in original units / 1^2
+    assert!((f.area[0] - 1.0).abs() < 1e-12, "{}", f.area[0]);
+}
+
+#[test]
+fn strip_has_path_spectrum() {
+    // 6 faces in a strip: the dual graph is a path of 6 nodes
+    let v: Vec<[f64; 3]> = (0..8)
+        .map(|i| [(i / 2) as f64, (i % 2) as f64, 0.0])
+        .collect();
+    let faces: Vec<[u32; 3]> = (0..6u32)
+        .map(|i| {
+            if i % 2 == 0 {
+                [i, i + 1, i + 2]
+            } else {
+                [i + 1, i, i + 2]
+            }
+        })
+        .collect();
+    let m = mesh(&v, &faces);
+    let f = check(
+        &m,
+        &FeatureSettings {
+            eigenvectors: 16,
+            lambda: 8.0,
+        },
+    );
+    let want: Vec<Vec<u32>> = vec![
+        vec![1],
+        vec![0, 2],
+        vec![1, 3],
+        vec![2, 4],
+        vec![3, 5],
+        vec![4],
+    ];
+    assert_eq!(f.neighbors, want);
+    // 5 non-trivial eigenvalues; the rest of the 16 columns are zero padding.
+    // Normalised Laplacian of a path P_n: 1 - cos(pi k / (n - 1)), k = 0..n-1.
+    assert_eq!(f.eigenvalues.len(), 5);
+    for (k, &l) in f.eigenvalues.iter().enumerate() {
+        let want = 1.0 - (std::f64::consts::PI * (k + 1) as f64 / 5.0).cos();
+        assert!((l - want).abs() < 1e-10, "eigenvalue {k}: {l} vs {want}");
+    }
+    // V = 8, lambda = 8 -> M = 1
+    assert_eq!(f.num_clusters, 1);
+    let f = check(
+        &m,
+        &FeatureSettings {
+            eigenvectors: 2,
+            lambda: 2.0,
+        },
+    );
+    assert_eq!(f.num_clusters, 4);
+    // connectivity: every cluster is a contiguous run of the path
+    for w in f.cluster.windows(2) {
+        assert!(w[1] == w[0] || w[1] == w[0] + 1, "{:?}", f.cluster);
+    }
+}
+
+#[test]
+fn cube_is_one_component_of_degree_three() {
+    let m = cube();
+    let f = check(
+        &m,
+        &FeatureSettings {
+            eigenvectors: 4,
+            lambda: 2.0,
+        },
+    );
+    assert_eq!(f.num_components, 1);
+    assert!(f.neighbors.iter().all(|n| n.len() == 3));
+    // symmetric adjacency
+    for (i, n) in f.neighbors.iter().enumerate() {
+        for &j in n {
+            assert!(f.neighbors[j as usize].contains(&(i as u32)));
+        }
+    }
+    assert_eq!(f.eigenvalues.len(), 4);
+    assert_eq!(f.num_clusters, 4);
+    // outward normals of the first quad (z = 0 plane, wound 0,2,3): (0, 0, -1)
+    assert_eq!(&f.features[9..12], &[0.0, 0.0, -1.0]);
+}
+
+#[test]
+fn two_disjoint_triangles_skip_two_zero_eigenvalues() {
+    let m = mesh(
+        &[
+            [0.0, 0.0, 0.0],
+            [1.0, 0.0, 0.0],
+            [0.0, 1.0, 0.0],
+            [5.0, 0.0, 0.0],
+            [6.0, 0.0, 0.0],
+            [5.0, 1.0, 0.0],
+        ],
+        &[[0, 1, 2], [3, 4, 5]],
+    );
+    let f = check(&m, &FeatureSettings::default());
+    assert_eq!(f.num_components, 2);
+    assert!(f.eigenvalues.is_empty());
+    // M = round(6 / 8) = 1 < 2 components: one cluster per component
+    assert_eq!(f.num_clusters, 2);
+    assert_eq!(f.cluster, vec![0, 1]);
+}
+
+#[test]
+fn non_manifold_fan_is_a_triangle_of_faces() {
+    // three faces on edge (0, 1)
+    let m = mesh(
+        &[
+            [0.0, 0.0, 0.0],
+            [1.0, 0.0, 0.0],
+            [0.5, 1.0, 0.0],
+            [0.5, -1.0, 0.0],
+            [0.5, 0.0, 1.0],
+        ],
+        &[[0, 1, 2], [1, 0, 3], [0, 1, 4]],
+    );
+    let f = check(&m, &FeatureSettings::default());
+    assert_eq!(f.neighbors, vec![vec![1, 2], vec![0, 2], vec![0, 1]]);
+    // normalised Laplacian of K3: eigenvalues 0, 3/2, 3/2
+    assert_eq!(f.eigenvalues.len(), 2);
+    assert!(
+        f.eigenvalues.iter().all(|l| (l - 1.5).abs() < 1e-12),
+        "{:?}",
+        f.eigenvalues
+    );
+}
+
+#[test]
+fn isolated_face_beside_a_large_grid_uses_the_sparse_path() {
+    // 20 x 20 grid of quads (800 faces) plus one isolated face: above the dense threshold,
+    // two components, one of them a single face of degree 0.
+    let n = 20u32;
+    let mut v = Vec::new();
+    for y in 0..=n {
+        for x in 0..=n {
+            v.push([x as f64, y as f64, ((x * y) % 3) as f64 * 0.1]);
+        }
+    }
+    let id = |x: u32, y: u32| y * (n + 1) + x;
+    let mut faces = Vec::new();
+    for y in 0..n {
+        for x in 0..n {
+            faces.push([id(x, y), id(x + 1, y), id(x + 1, y + 1)]);
+            faces.push([id(x, y), id(x + 1, y + 1), id(x, y + 1)]);
+        }
+    }
+    let base = v.len() as u32;
+    v.extend([[30.0, 0.0, 0.0], [31.0, 0.0, 0.0], [30.0, 1.0, 0.0]]);
+    faces.push([base, base + 1, base + 2]);
+    let m = mesh(&v, &faces);
+    let f = check(&m, &FeatureSettings::default());
+    assert_eq!(f.num_components, 2);
+    assert!(f.neighbors.last().unwrap().is_empty());
+    assert_eq!(f.eigenvalues.len(), 16);
+    // the isolated face takes no eigenvector: its entries are all zero
+    let width = 28;
+    let last = &f.features[(faces.len() - 1) * width + 12..];
+    assert!(last.iter().all(|&x| x.abs() < 1e-6), "{last:?}");
+    // its own cluster
+    let c = *f.cluster.last().unwrap();
+    assert_eq!(f.cluster.iter().filter(|&&x| x == c).count(), 1);
+
+    // and the sparse solver agrees with the dense one on this graph
+    let graph = features::dual_graph::DualGraph::new(&m.faces, m.vertices.len()).unwrap();
+    let lap = features::laplacian::Laplacian::new(&graph);
+    let s = features::eigen::smallest_nontrivial(&lap, 16).unwrap();
+    assert_eq!(s.solver, features::eigen::Solver::Sparse);
+    for (a, b) in s.values.iter().zip(&f.eigenvalues) {
+        assert_eq!(a, b);
+    }
+    let dense = features::eigen::dense_smallest_nontrivial(&lap, 16).unwrap();
+    for (a, b) in s.values.iter().zip(&dense.values) {
+        assert!((a - b).abs() < 1e-9, "sparse {a} vs dense {b}");
+    }
+}
+
+#[test]
+fn bad_input_is_an_error_not_a_panic() {
+    let s = FeatureSettings::default();
+    let tri = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]];
+    assert!(features::compute(&mesh(&tri, &[]), &s).is_err());
+    assert!(features::compute(&mesh(&tri, &[[0, 1, 3]]), &s).is_err());
+    assert!(features::compute(&mesh(&[[1.0; 3]; 3], &[[0, 1, 2]]), &s).is_err());
+    let nan = [[0.0, 0.0, 0.0], [f64::NAN, 0.0, 0.0], [0.0, 1.0, 0.0]];
+    assert!(features::compute(&mesh(&nan, &[[0, 1, 2]]), &s).is_err());
+    let bad_lambda = FeatureSettings {
+        eigenvectors: 16,
+        lambda: 0.0,
+    };
+    assert!(features::compute(&mesh(&tri, &[[0, 1, 2]]), &bad_lambda).is_err());
+    // a degenerate (zero-area) face is not an error, and gives no NaN
+    let line = [
+        [0.0, 0.0, 0.0],
+        [1.0, 0.0, 0.0],
+        [2.0, 0.0, 0.0],
+        [0.0, 1.0, 0.0],
+    ];
+    let f = check(&mesh(&line, &[[0, 1, 2], [0, 1, 3]]), &s);
+    assert_eq!(&f.features[9..12], &[0.0, 0.0, 0.0]);
+}
+
+#[test]
+fn cluster_count_rounds_half_to_even_and_clamps() {
+    assert_eq!(features::cluster_count(494, 1000, 1, 8.0), 62);
+    assert_eq!(features::cluster_count(502, 1000, 1, 8.0), 63);
+    assert_eq!(features::cluster_count(100, 1000, 1, 8.0), 12); // 12.5 -> 12 (Python round)
+    assert_eq!(features::cluster_count(108, 1000, 1, 8.0), 14); // 13.5 -> 14
+    assert_eq!(features::cluster_count(3, 1, 1, 8.0), 1);
+    assert_eq!(features::cluster_count(6, 2, 2, 8.0), 2);
+    assert_eq!(features::cluster_count(800, 10, 1, 8.0), 10);
+}
