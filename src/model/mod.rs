@@ -1,131 +1,233 @@
-//! MeT (DESIGN.md section 5). PLACEHOLDER: a per-face MLP with the final API, so that the
-//! commands around the model can be written before the transformer lands.
+//! MeT, the graph transformer of Vecchio et al. ("MeT: A Graph Transformer for Semantic
+//! Segmentation of 3D Meshes", section "Network architecture"), as fixed by DESIGN.md section 5.
+//!
+//! ```text
+//! E = ReLU(FF_t(t))            [B, N, d_t]   triangle tokens          (`embed`)
+//! P = Embedding(cluster id)    [B, N, d_p]   cluster tokens           (`cluster_embed`)
+//! L x MeTLayer (TC, CT, SA_t, SA_p, R)                                (`layers.{i}`, block.rs)
+//! logits = FF_2(Dropout(ReLU(FF_1(E_L))))    [B, N, num_classes]      (`head.0`, `head.1`)
+//! ```
+//!
+//! The last layer carries no cluster stream (CT, SA_p, R_p): the head reads E_L only, so
+//! those weights could never be trained (block.rs).
+//!
+//! Two implementations of the same function, chosen per call with [`Attention`]: `Dense`, the
+//! padded N x N masked reference, and `Compact` (compact.rs), which works on the real structure
+//! only. Logits of padding rows are 0 on both paths.
+//!
+//! Gradients: a model built from a `VarMap` records the graph of every forward pass. For
+//! validation or predict, build the model from plain tensors instead: [`detached`] turns a
+//! `VarMap` into a `VarBuilder` over detached tensors that share the variables' storage (so it
+//! follows the optimiser's in-place updates), or load a checkpoint with
+//! `VarBuilder::from_mmaped_safetensors`.
 
-use crate::bundle::Bundle;
-use candle_core::{DType, Device, Module, Result, Tensor};
-use candle_nn::{linear, Linear, VarBuilder};
+mod attention;
+mod batch;
+mod block;
+mod compact;
+mod config;
+mod init;
+mod layers;
 
-/// Which attention implementation computes the model.
-#[derive(
-    Debug,
-    Clone,
-    Copy,
-    PartialEq,
-    Eq,
-    Default,
-    serde::Serialize,
-    serde::Deserialize,
-    clap::ValueEnum,
-)]
-#[serde(rename_all = "lowercase")]
-pub enum Attention {
-    /// Padded N x N masked attention (the reference).
-    #[default]
-    Dense,
-    /// The same function on the real structure (K + 1 keys per face, M cluster tokens).
-    Compact,
-}
+pub use attention::MultiHeadAttention;
+pub use batch::Batch;
+pub use block::MeTLayer;
+pub use config::{Attention, Config};
+pub use init::seeded_init;
+pub use layers::{Dropout, LayerNorm, Linear, NEG_INF};
 
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct Config {
-    /// 12 + E
-    pub in_dim: usize,
-    pub num_classes: usize,
-    pub d_t: usize,
-    pub d_p: usize,
-    pub layers: usize,
-    pub heads: usize,
-    pub dropout: f64,
-    pub max_clusters: usize,
-}
+use batch::{CompactIndex, DenseMasks, Structure};
+use candle_core::{DType, Device, Error, Module, Result, Tensor};
+use candle_nn::{Embedding, VarBuilder, VarMap};
+use layers::dropout_rng;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use std::sync::{Arc, Mutex};
 
-impl Config {
-    pub fn small(in_dim: usize, num_classes: usize) -> Self {
-        Self {
-            in_dim,
-            num_classes,
-            d_t: 128,
-            d_p: 256,
-            layers: 4,
-            heads: 4,
-            dropout: 0.1,
-            max_clusters: 256,
-        }
-    }
-    pub fn paper(in_dim: usize, num_classes: usize) -> Self {
-        Self {
-            in_dim,
-            num_classes,
-            d_t: 512,
-            d_p: 1024,
-            layers: 4,
-            heads: 8,
-            dropout: 0.1,
-            max_clusters: 256,
-        }
-    }
-}
-
-/// A batch of B bundles, all padded to the same N.
-pub struct Batch {
-    /// features: [B, N, 12 + E]
-    pub features: Tensor,
-    /// neighbors: [B, N, K] i64, -1 padded
-    pub neighbors: Tensor,
-    /// cluster: [B, N] i64, -1 for padding
-    pub cluster: Tensor,
-    /// valid: [B, N] f32, 1 for real faces
-    pub valid: Tensor,
-    pub num_faces: Vec<usize>,
-    pub num_clusters: Vec<usize>,
-}
-
-impl Batch {
-    pub fn from_bundles(bundles: &[&Bundle], device: &Device) -> Result<Self> {
-        let b = bundles.len();
-        let n = bundles[0].n;
-        let d = bundles[0].feature_dim();
-        let k = bundles.iter().map(|x| x.k).max().unwrap_or(3);
-        let mut feats = Vec::with_capacity(b * n * d);
-        let mut nb = Vec::with_capacity(b * n * k);
-        let (mut cl, mut va) = (Vec::new(), Vec::new());
-        for x in bundles {
-            feats.extend_from_slice(&x.features);
-            for i in 0..n {
-                nb.extend_from_slice(&x.neighbors[i * x.k..(i + 1) * x.k]);
-                nb.extend(std::iter::repeat_n(-1i64, k - x.k));
-            }
-            cl.extend_from_slice(&x.cluster);
-            va.extend(x.valid.iter().map(|&v| v as f32));
-        }
-        Ok(Self {
-            features: Tensor::from_vec(feats, (b, n, d), device)?,
-            neighbors: Tensor::from_vec(nb, (b, n, k), device)?,
-            cluster: Tensor::from_vec(cl, (b, n), device)?,
-            valid: Tensor::from_vec(va, (b, n), device)?,
-            num_faces: bundles.iter().map(|x| x.meta.num_faces).collect(),
-            num_clusters: bundles.iter().map(|x| x.meta.num_clusters).collect(),
-        })
-    }
-}
-
+/// The model. Build with [`MeT::new`]; weights live under the checkpoint keys of DESIGN.md.
 pub struct MeT {
+    cfg: Config,
+    /// in_dim -> d_t
     embed: Linear,
-    head: Linear,
+    /// [max_clusters, d_p]
+    cluster_embed: Embedding,
+    layers: Vec<MeTLayer>,
+    /// d_t -> d_t
+    head0: Linear,
+    /// d_t -> num_classes
+    head1: Linear,
+    dropout: Dropout,
+    rng: Arc<Mutex<ChaCha8Rng>>,
 }
 
 impl MeT {
     pub fn new(cfg: &Config, vb: VarBuilder) -> Result<Self> {
+        cfg.check()?;
+        let rng = dropout_rng(0);
+        let dropout = Dropout::new(cfg.dropout, rng.clone());
+        let layers = (0..cfg.layers)
+            .map(|i| {
+                let last = i + 1 == cfg.layers;
+                MeTLayer::new(cfg, last, dropout.clone(), vb.pp("layers").pp(i))
+            })
+            .collect::<Result<Vec<_>>>()?;
         Ok(Self {
-            embed: linear(cfg.in_dim, cfg.d_t, vb.pp("embed"))?,
-            head: linear(cfg.d_t, cfg.num_classes, vb.pp("head.1"))?,
+            cfg: cfg.clone(),
+            embed: Linear::new(cfg.in_dim, cfg.d_t, vb.pp("embed"))?,
+            cluster_embed: candle_nn::embedding(cfg.max_clusters, cfg.d_p, vb.pp("cluster_embed"))?,
+            layers,
+            head0: Linear::new(cfg.d_t, cfg.d_t, vb.pp("head.0"))?,
+            head1: Linear::new(cfg.d_t, cfg.num_classes, vb.pp("head.1"))?,
+            dropout,
+            rng,
         })
     }
 
-    /// logits: [B, N, num_classes]
-    pub fn forward(&self, batch: &Batch, attention: Attention, train: bool) -> Result<Tensor> {
-        let _ = (attention, train);
-        let x = self.embed.forward(&batch.features)?.relu()?;
-        self.head.forward(&x)?.to_dtype(DType::F32)
+    pub fn config(&self) -> &Config {
+        &self.cfg
     }
+
+    /// Restart the dropout masks from `seed` (training runs are reproducible from it).
+    pub fn set_dropout_seed(&self, seed: u64) -> Result<()> {
+        let mut rng = self
+            .rng
+            .lock()
+            .map_err(|_| Error::Msg("dropout RNG poisoned by a panicked thread".into()))?;
+        *rng = ChaCha8Rng::seed_from_u64(seed);
+        Ok(())
+    }
+
+    /// Refuse a batch the model cannot read (feature width, too many clusters).
+    fn check(&self, batch: &Batch, s: &Structure) -> Result<()> {
+        let d = batch.features.dim(2)?;
+        if d != self.cfg.in_dim {
+            return Err(Error::Msg(format!(
+                "features have {d} columns but the model expects in_dim = {} (12 + eigenvectors)",
+                self.cfg.in_dim
+            )));
+        }
+        let clusters = s.clusters.iter().chain(&batch.num_clusters).max().copied();
+        if let Some(m) = clusters.filter(|&m| m > self.cfg.max_clusters) {
+            return Err(Error::Msg(format!(
+                "a mesh has {m} clusters, more than the model's max_clusters = {}",
+                self.cfg.max_clusters
+            )));
+        }
+        Ok(())
+    }
+
+    /// logits: [B, N, num_classes] (0 on padding rows). `train` enables dropout.
+    pub fn forward(&self, batch: &Batch, attention: Attention, train: bool) -> Result<Tensor> {
+        let s = Structure::from_batch(batch)?;
+        self.check(batch, &s)?;
+        let device = batch.features.device();
+        match attention {
+            Attention::Dense => self.forward_dense(batch, &DenseMasks::new(&s, device)?, train),
+            Attention::Compact => {
+                self.forward_compact(batch, &CompactIndex::new(&s, device)?, s.n, train)
+            }
+        }
+    }
+
+    /// E = Dropout(ReLU(FF_t(t))). features: [B, R, in_dim] -> [B, R, d_t]
+    fn embed(&self, features: &Tensor, train: bool) -> Result<Tensor> {
+        let x = features.to_dtype(DType::F32)?;
+        self.dropout
+            .forward(&self.embed.forward(&x)?.relu()?, train)
+    }
+
+    /// x: [B, R, d_t] -> [B, R, num_classes]
+    fn head(&self, x: &Tensor, train: bool) -> Result<Tensor> {
+        let h = self
+            .dropout
+            .forward(&self.head0.forward(x)?.relu()?, train)?;
+        self.head1.forward(&h)
+    }
+
+    fn forward_dense(&self, batch: &Batch, masks: &DenseMasks, train: bool) -> Result<Tensor> {
+        let mut e = self.embed(&batch.features, train)?;
+        let mut p = self.cluster_embed.forward(&masks.cluster_ids)?;
+        for layer in &self.layers {
+            let (e_next, p_next) = layer.forward_dense(&e, &p, masks, train)?;
+            e = e_next;
+            // P' is None after the last layer, whose cluster stream does not exist.
+            if let Some(p_next) = p_next {
+                p = p_next;
+            }
+        }
+        let valid = batch.valid.to_dtype(DType::F32)?.unsqueeze(2)?;
+        self.head(&e, train)?.broadcast_mul(&valid)
+    }
+
+    fn forward_compact(
+        &self,
+        batch: &Batch,
+        idx: &CompactIndex,
+        n: usize,
+        train: bool,
+    ) -> Result<Tensor> {
+        let f = idx.faces;
+        let mut e = self.embed(&batch.features.narrow(1, 0, f)?, train)?;
+        let mut p = self.cluster_embed.forward(&idx.cluster_ids)?;
+        for layer in &self.layers {
+            let (e_next, p_next) = layer.forward_compact(&e, &p, idx, train)?;
+            e = e_next;
+            // P' is None after the last layer, whose cluster stream does not exist.
+            if let Some(p_next) = p_next {
+                p = p_next;
+            }
+        }
+        let logits = self.head(&e, train)?.broadcast_mul(&idx.face_valid)?; // [B, F, C]
+        if f == n {
+            return Ok(logits);
+        }
+        let (b, _, c) = logits.dims3()?;
+        let pad = Tensor::zeros((b, n - f, c), DType::F32, logits.device())?;
+        Tensor::cat(&[&logits, &pad], 1)
+    }
+
+    /// The attention output of layer 0's SA_t, MHA(LN(E1), mask A + I): [B, N, d_t] (rows of
+    /// padding faces are 0 on the compact path). For tests and inspection of the masks: it
+    /// depends only on the features of a face and of its neighbours.
+    pub fn first_sa_t(&self, batch: &Batch, attention: Attention) -> Result<Tensor> {
+        let s = Structure::from_batch(batch)?;
+        self.check(batch, &s)?;
+        let Some(layer) = self.layers.first() else {
+            return Err(Error::Msg("the model has no layers".into()));
+        };
+        let device = batch.features.device();
+        match attention {
+            Attention::Dense => {
+                let masks = DenseMasks::new(&s, device)?;
+                let e = self.embed(&batch.features, false)?;
+                let p = self.cluster_embed.forward(&masks.cluster_ids)?;
+                layer.first_sa_t_dense(&e, &p, &masks)
+            }
+            Attention::Compact => {
+                let idx = CompactIndex::new(&s, device)?;
+                let e = self.embed(&batch.features.narrow(1, 0, idx.faces)?, false)?;
+                let p = self.cluster_embed.forward(&idx.cluster_ids)?;
+                let y = layer.first_sa_t_compact(&e, &p, &idx)?;
+                let (b, f, d) = y.dims3()?;
+                let y = y.broadcast_mul(&idx.face_valid)?;
+                if f == s.n {
+                    return Ok(y);
+                }
+                let pad = Tensor::zeros((b, s.n - f, d), DType::F32, device)?;
+                Tensor::cat(&[&y, &pad], 1)
+            }
+        }
+    }
+}
+
+/// A `VarBuilder` over detached copies of a `VarMap`'s variables (same storage, no graph): a
+/// model built from it runs validation and predict without recording gradients, and sees every
+/// optimiser step, since `Var::set` writes in place.
+pub fn detached(varmap: &VarMap, device: &Device) -> VarBuilder<'static> {
+    let data = varmap.data().lock().map(|d| {
+        d.iter()
+            .map(|(k, v)| (k.clone(), v.as_tensor().detach()))
+            .collect()
+    });
+    VarBuilder::from_tensors(data.unwrap_or_default(), DType::F32, device)
 }

@@ -1,0 +1,185 @@
+//! One MeT layer (DESIGN.md section 5, the paper's "Network architecture"): TC, CT, SA_t, SA_p
+//! and R on the triangle stream E and the cluster stream P, in dense and compact form.
+//!
+//! ```text
+//! TC:   E1 = LN(E) + ReLU(FF_tc(Cbar P))
+//! CT:   P1 = MHA(q = LN(P), k = v = E, mask C) + P
+//! SA_t: E2 = MHA(LN(E1), mask A + I) + E1
+//! SA_p: P2 = MHA(LN(P1), mask valid keys) + P1
+//! R:    E' = ReLU(FF_rt(LN(E2))) + E2;   P' = ReLU(FF_rp(LN(P2))) + P2
+//! ```
+//! Dropout follows every FF and every attention output while training.
+
+use super::attention::MultiHeadAttention;
+use super::batch::{CompactIndex, DenseMasks};
+use super::compact;
+use super::config::Config;
+use super::layers::{Dropout, LayerNorm, Linear};
+use candle_core::{Module, Result, Tensor};
+use candle_nn::VarBuilder;
+
+/// Weights under `layers.{i}`: `tc.{norm,ff}`, `ct.{norm,q,k,v,o}`, `sa_t.{norm,q,k,v,o}`,
+/// `sa_p.{norm,q,k,v,o}`, `r_t.{norm,ff}`, `r_p.{norm,ff}`.
+///
+/// The last layer has no cluster stream (`ct`, `sa_p`, `r_p`): the head reads E_L only, so P1,
+/// P2 and P' of the last layer cannot reach the logits, and weights there would never receive a
+/// gradient (nor would their compute, the largest part of a dense layer, change any output).
+#[derive(Debug, Clone)]
+pub struct MeTLayer {
+    tc_norm: LayerNorm,
+    /// d_p -> d_t
+    tc_ff: Linear,
+    sa_t_norm: LayerNorm,
+    sa_t: MultiHeadAttention,
+    r_t_norm: LayerNorm,
+    r_t_ff: Linear,
+    /// None in the last layer.
+    cluster: Option<ClusterStream>,
+    dropout: Dropout,
+}
+
+/// CT, SA_p and R_p: the part of a layer that updates P.
+#[derive(Debug, Clone)]
+struct ClusterStream {
+    ct_norm: LayerNorm,
+    /// q: d_p -> d_p, k/v: d_t -> d_p, width d_p
+    ct: MultiHeadAttention,
+    sa_p_norm: LayerNorm,
+    sa_p: MultiHeadAttention,
+    r_p_norm: LayerNorm,
+    r_p_ff: Linear,
+}
+
+impl ClusterStream {
+    fn new(cfg: &Config, vb: &VarBuilder) -> Result<Self> {
+        let (dt, dp, h) = (cfg.d_t, cfg.d_p, cfg.heads);
+        Ok(Self {
+            ct_norm: LayerNorm::new(dp, vb.pp("ct").pp("norm"))?,
+            ct: MultiHeadAttention::new(dp, dt, dp, h, vb.pp("ct"))?,
+            sa_p_norm: LayerNorm::new(dp, vb.pp("sa_p").pp("norm"))?,
+            sa_p: MultiHeadAttention::new(dp, dp, dp, h, vb.pp("sa_p"))?,
+            r_p_norm: LayerNorm::new(dp, vb.pp("r_p").pp("norm"))?,
+            r_p_ff: Linear::new(dp, dp, vb.pp("r_p").pp("ff"))?,
+        })
+    }
+}
+
+impl MeTLayer {
+    /// `last`: the last layer of the model, built without a cluster stream.
+    pub fn new(cfg: &Config, last: bool, dropout: Dropout, vb: VarBuilder) -> Result<Self> {
+        let (dt, dp, h) = (cfg.d_t, cfg.d_p, cfg.heads);
+        Ok(Self {
+            tc_norm: LayerNorm::new(dt, vb.pp("tc").pp("norm"))?,
+            tc_ff: Linear::new(dp, dt, vb.pp("tc").pp("ff"))?,
+            sa_t_norm: LayerNorm::new(dt, vb.pp("sa_t").pp("norm"))?,
+            sa_t: MultiHeadAttention::new(dt, dt, dt, h, vb.pp("sa_t"))?,
+            r_t_norm: LayerNorm::new(dt, vb.pp("r_t").pp("norm"))?,
+            r_t_ff: Linear::new(dt, dt, vb.pp("r_t").pp("ff"))?,
+            cluster: if last {
+                None
+            } else {
+                Some(ClusterStream::new(cfg, &vb)?)
+            },
+            dropout,
+        })
+    }
+
+    fn drop(&self, x: &Tensor, train: bool) -> Result<Tensor> {
+        self.dropout.forward(x, train)
+    }
+
+    /// ReLU(FF(LN(x))) + x with dropout: R of either stream.
+    fn residual_ff(
+        &self,
+        norm: &LayerNorm,
+        ff: &Linear,
+        x: &Tensor,
+        train: bool,
+    ) -> Result<Tensor> {
+        self.drop(&ff.forward(&norm.forward(x)?)?.relu()?, train)? + x
+    }
+
+    /// Dense reference. e: [B, N, d_t], p: [B, N, d_p] -> (E', P'), P' None in the last layer.
+    pub(crate) fn forward_dense(
+        &self,
+        e: &Tensor,
+        p: &Tensor,
+        masks: &DenseMasks,
+        train: bool,
+    ) -> Result<(Tensor, Option<Tensor>)> {
+        let cbar_p = masks.cluster_mean.matmul(p)?;
+        let tc = self.drop(&self.tc_ff.forward(&cbar_p)?.relu()?, train)?;
+        let e1 = (self.tc_norm.forward(e)? + tc)?;
+
+        let x = self.sa_t_norm.forward(&e1)?;
+        let e2 = (self.drop(&self.sa_t.dense(&x, &x, &masks.sa_t)?, train)? + &e1)?;
+        let e_out = self.residual_ff(&self.r_t_norm, &self.r_t_ff, &e2, train)?;
+
+        let Some(c) = &self.cluster else {
+            return Ok((e_out, None));
+        };
+        let ct = c.ct.dense(&c.ct_norm.forward(p)?, e, &masks.ct)?;
+        let p1 = (self.drop(&ct, train)? + p)?;
+
+        let x = c.sa_p_norm.forward(&p1)?;
+        let p2 = (self.drop(&c.sa_p.dense(&x, &x, &masks.sa_p)?, train)? + &p1)?;
+
+        let p_out = self.residual_ff(&c.r_p_norm, &c.r_p_ff, &p2, train)?;
+        Ok((e_out, Some(p_out)))
+    }
+
+    /// Compact form. e: [B, F, d_t] (real faces), p: [B, M, d_p] (cluster tokens)
+    /// -> (E', P') of the same shapes, P' None in the last layer.
+    pub(crate) fn forward_compact(
+        &self,
+        e: &Tensor,
+        p: &Tensor,
+        idx: &CompactIndex,
+        train: bool,
+    ) -> Result<(Tensor, Option<Tensor>)> {
+        let tc = self.drop(&self.tc_ff.forward(p)?.relu()?, train)?; // [B, M, d_t]
+        let e1 = (self.tc_norm.forward(e)? + compact::gather_to_faces(&tc, idx)?)?;
+
+        let x = self.sa_t_norm.forward(&e1)?;
+        let sa_t = compact::face_attention(&self.sa_t, &x, idx)?;
+        let e2 = (self.drop(&sa_t, train)? + &e1)?;
+        let e_out = self.residual_ff(&self.r_t_norm, &self.r_t_ff, &e2, train)?;
+
+        let Some(c) = &self.cluster else {
+            return Ok((e_out, None));
+        };
+        let ct = compact::cluster_attention(&c.ct, &c.ct_norm.forward(p)?, e, idx)?;
+        let p1 = (self.drop(&ct, train)? + p)?;
+
+        let x = c.sa_p_norm.forward(&p1)?;
+        let p2 = (self.drop(&c.sa_p.dense(&x, &x, &idx.sa_p_bias)?, train)? + &p1)?;
+
+        let p_out = self.residual_ff(&c.r_p_norm, &c.r_p_ff, &p2, train)?;
+        Ok((e_out, Some(p_out)))
+    }
+
+    /// Layer-0 probe: the SA_t attention output MHA(LN(E1), mask A + I), dense form.
+    pub(crate) fn first_sa_t_dense(
+        &self,
+        e: &Tensor,
+        p: &Tensor,
+        masks: &DenseMasks,
+    ) -> Result<Tensor> {
+        let cbar_p = masks.cluster_mean.matmul(p)?;
+        let e1 = (self.tc_norm.forward(e)? + self.tc_ff.forward(&cbar_p)?.relu()?)?;
+        let x = self.sa_t_norm.forward(&e1)?;
+        self.sa_t.dense(&x, &x, &masks.sa_t)
+    }
+
+    /// Layer-0 probe, compact form of [`Self::first_sa_t_dense`].
+    pub(crate) fn first_sa_t_compact(
+        &self,
+        e: &Tensor,
+        p: &Tensor,
+        idx: &CompactIndex,
+    ) -> Result<Tensor> {
+        let tc = self.tc_ff.forward(p)?.relu()?;
+        let e1 = (self.tc_norm.forward(e)? + compact::gather_to_faces(&tc, idx)?)?;
+        compact::face_attention(&self.sa_t, &self.sa_t_norm.forward(&e1)?, idx)
+    }
+}

@@ -1,0 +1,98 @@
+//! Model configuration and the choice of attention implementation (DESIGN.md section 5,
+//! "Presets" and "Compact attention").
+
+use candle_core::{Error, Result};
+
+/// Which attention implementation computes the model. Both compute the same function from the
+/// same checkpoint (see `compact.rs` for where they differ while training with dropout).
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Eq,
+    Default,
+    serde::Serialize,
+    serde::Deserialize,
+    clap::ValueEnum,
+)]
+#[serde(rename_all = "lowercase")]
+pub enum Attention {
+    /// Padded N x N masked attention (the reference).
+    #[default]
+    Dense,
+    /// The same function on the real structure (K + 1 keys per face, M cluster tokens).
+    Compact,
+}
+
+/// Model hyper-parameters, stored in a model directory's `config.json`.
+///
+/// Feed-forward widths (our choice, the paper leaves them open): every FF of the equations is one
+/// Linear layer to the width of the stream it feeds (`embed`: in_dim -> d_t, `tc.ff`: d_p -> d_t,
+/// `r_t.ff`: d_t -> d_t, `r_p.ff`: d_p -> d_p); the head is `head.0`: d_t -> d_t, ReLU, dropout,
+/// `head.1`: d_t -> num_classes.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Config {
+    /// Width of a feature row, 12 + E.
+    pub in_dim: usize,
+    pub num_classes: usize,
+    /// Width of the triangle (face) stream.
+    pub d_t: usize,
+    /// Width of the cluster stream.
+    pub d_p: usize,
+    pub layers: usize,
+    /// Attention heads of every MHA (d_t and d_p must both be multiples).
+    pub heads: usize,
+    /// Dropout after every FF and every attention output while training.
+    pub dropout: f64,
+    /// Rows of the cluster embedding: the most clusters a mesh may have.
+    pub max_clusters: usize,
+}
+
+impl Config {
+    /// d_t 128, d_p 256, 4 layers, 4 heads.
+    pub fn small(in_dim: usize, num_classes: usize) -> Self {
+        Self {
+            in_dim,
+            num_classes,
+            d_t: 128,
+            d_p: 256,
+            layers: 4,
+            heads: 4,
+            dropout: 0.1,
+            max_clusters: 256,
+        }
+    }
+
+    /// The paper's widths: d_t 512, d_p 1024; 4 layers, 8 heads.
+    pub fn paper(in_dim: usize, num_classes: usize) -> Self {
+        Self {
+            in_dim,
+            num_classes,
+            d_t: 512,
+            d_p: 1024,
+            layers: 4,
+            heads: 8,
+            dropout: 0.1,
+            max_clusters: 256,
+        }
+    }
+
+    /// Refuse widths the layers cannot be built with.
+    pub fn check(&self) -> Result<()> {
+        let bad = |m: String| Err(Error::Msg(format!("model config: {m}")));
+        if self.in_dim == 0 || self.num_classes == 0 || self.max_clusters == 0 {
+            return bad("in_dim, num_classes and max_clusters must be positive".into());
+        }
+        if self.heads == 0 || self.d_t % self.heads != 0 || self.d_p % self.heads != 0 {
+            return bad(format!(
+                "d_t {} and d_p {} must be multiples of heads {}",
+                self.d_t, self.d_p, self.heads
+            ));
+        }
+        if !(0.0..1.0).contains(&self.dropout) {
+            return bad(format!("dropout {} must lie in [0, 1)", self.dropout));
+        }
+        Ok(())
+    }
+}
