@@ -93,6 +93,16 @@ pub fn check(mesh: &InputMesh) -> std::result::Result<(), String> {
     Ok(())
 }
 
+/// A parser's message on one line (some put the offending line on a line of its own).
+pub(crate) fn one_line(msg: impl std::fmt::Display) -> String {
+    msg.to_string()
+        .lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty())
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
 /// Triangle area.
 pub fn triangle_area(a: &[f64; 3], b: &[f64; 3], c: &[f64; 3]) -> f64 {
     0.5 * norm(&cross(&sub(b, a), &sub(c, a)))

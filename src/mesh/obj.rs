@@ -23,7 +23,7 @@ pub fn load(path: &Path) -> Result<InputMesh> {
     let (models, _materials) = tobj::load_obj_buf(&mut reader, &options, |_| {
         Err(tobj::LoadError::OpenFileFailed)
     })
-    .map_err(|e| Error::input(path, format!("malformed OBJ: {e}")))?;
+    .map_err(|e| Error::input(path, format!("malformed OBJ: {}", super::one_line(e))))?;
     let mut mesh = InputMesh::default();
     for model in &models {
         let m = &model.mesh;
