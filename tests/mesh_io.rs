@@ -115,7 +115,10 @@ fn bundled_obj_loads_in_file_order() {
     assert_eq!((m.vertices.len(), m.faces.len()), (498, 1000));
     let t = mesh::clean::triangulate(&m);
     let c = mesh::clean::clean(&t.mesh);
-    assert!(c.unchanged(&t.mesh), "a clean mesh keeps its faces in file order");
+    assert!(
+        c.unchanged(&t.mesh),
+        "a clean mesh keeps its faces in file order"
+    );
 }
 
 /// Every bad file gives an error that is one line, names the file and says `expect`.
@@ -126,7 +129,10 @@ fn assert_bad(dir: &Path, name: &str, bytes: impl AsRef<[u8]>, expect: &str) {
         Err(e) => e.to_string(),
     };
     assert!(!msg.contains('\n'), "{name}: error is not one line: {msg}");
-    assert!(msg.contains(name), "{name}: error does not name the file: {msg}");
+    assert!(
+        msg.contains(name),
+        "{name}: error does not name the file: {msg}"
+    );
     assert!(
         msg.to_lowercase().contains(expect),
         "{name}: error `{msg}` does not say `{expect}`"

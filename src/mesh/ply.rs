@@ -17,9 +17,12 @@ pub fn load(path: &Path) -> Result<InputMesh> {
     }
     let mut reader = std::io::BufReader::new(file);
     let parser = ply_rs_bw::parser::Parser::<DefaultElement>::new();
-    let ply = parser
-        .read_ply(&mut reader)
-        .map_err(|e| Error::input(path, format!("malformed or truncated PLY: {}", super::one_line(e))))?;
+    let ply = parser.read_ply(&mut reader).map_err(|e| {
+        Error::input(
+            path,
+            format!("malformed or truncated PLY: {}", super::one_line(e)),
+        )
+    })?;
     let bad = |msg: String| Error::input(path, msg);
     let mut mesh = InputMesh::default();
     let vertices = ply.payload.get("vertex").map(Vec::as_slice).unwrap_or(&[]);
