@@ -1,11 +1,215 @@
-//! (to be written)
+//! `met eval`: score a trained model on a split of a prepared data set with the metrics of
+//! DESIGN.md section 6 (see [`crate::metrics`] for their exact definitions). JSON goes to
+//! stdout, a readable table to stderr.
+
+use crate::bundle::Bundle;
+use crate::checkpoint::{self, DeviceArg};
+use crate::data::PreparedData;
+use crate::error::{Error, Result};
+use crate::metrics::{self, MeshPrediction, Metrics, Summary};
+use crate::model::Attention;
+use std::path::PathBuf;
 
 /// Arguments of `met eval`.
 #[derive(Debug, Clone, clap::Args)]
-pub struct EvalArgs {}
+pub struct EvalArgs {
+    /// Prepared data folder (the output of `met prep`).
+    #[arg(long)]
+    pub data: PathBuf,
+    /// Model directory, or a run folder (its `best/` model is used).
+    #[arg(long)]
+    pub model: PathBuf,
+    /// Split of the manifest to score.
+    #[arg(long, default_value = "test")]
+    pub split: String,
+    /// Attention implementation [default: the one the model was trained with].
+    #[arg(long, value_enum)]
+    pub attention: Option<Attention>,
+    /// Where to compute.
+    #[arg(long, value_enum, default_value_t)]
+    pub device: DeviceArg,
+    /// Meshes per forward pass.
+    #[arg(long, default_value_t = 2)]
+    pub batch_size: usize,
+}
+
+/// Scores of one mesh.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct MeshReport {
+    pub source: String,
+    pub area_accuracy: Option<f64>,
+    pub face_accuracy: Option<f64>,
+    pub loss: Option<f64>,
+    pub soft_edge_accuracy: Option<f64>,
+}
+
+/// Everything `met eval` prints on stdout.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct EvalReport {
+    pub model: String,
+    pub data: String,
+    pub split: String,
+    pub attention: Attention,
+    pub classes: Vec<String>,
+    /// Mean area-weighted cross-entropy over the labelled meshes.
+    pub loss: Option<f64>,
+    #[serde(flatten)]
+    pub summary: Summary,
+    pub meshes_per_second: f64,
+    pub per_mesh: Vec<MeshReport>,
+    /// Meshes whose `.seseg` file did not fit the bundle's edges, with the reason.
+    pub soft_edge_skipped: Vec<String>,
+}
+
+/// Score `args.model` on `args.split` of `args.data`.
+pub fn evaluate(args: &EvalArgs) -> Result<EvalReport> {
+    if args.batch_size == 0 {
+        return Err(Error::invalid("--batch-size must be at least 1"));
+    }
+    let device = args.device.device()?;
+    let loaded = checkpoint::load(&args.model, &device)?;
+    let info = &loaded.info;
+    let data = PreparedData::open(&args.data)?;
+    info.check_classes(&data.manifest.classes, &data.manifest_path())?;
+    let samples = data.load_split(&args.split)?;
+    for s in &samples {
+        info.check_fits(&s.bundle, &s.path)?;
+    }
+    let attention = args.attention.unwrap_or(info.attention);
+    let bundles: Vec<&Bundle> = samples.iter().map(|s| &s.bundle).collect();
+    let t0 = std::time::Instant::now();
+    let outputs =
+        crate::train::infer(&loaded.model, &bundles, args.batch_size, attention, &device)?;
+    let secs = t0.elapsed().as_secs_f64();
+
+    let mut all = Metrics::new(info.classes.len());
+    let mut per_mesh = Vec::with_capacity(samples.len());
+    let mut skipped = Vec::new();
+    let (mut loss_sum, mut loss_n) = (0.0, 0usize);
+    for out in &outputs {
+        let s = &samples[out.index];
+        let b = &s.bundle;
+        let f = b.num_faces();
+        let pred = MeshPrediction {
+            labels: &b.labels[..f],
+            predicted: &out.predicted[..f],
+            area: &b.area[..f],
+        };
+        all.add(&pred);
+        let mut one = Metrics::new(info.classes.len());
+        one.add(&pred);
+        let one = one.summary();
+        let soft = data.seseg_path(&s.stem());
+        let soft_acc = if soft.exists() {
+            let rows = metrics::read_seseg(&soft)?;
+            let faces = bundle_faces(b);
+            match metrics::soft_edge_accuracy(&faces, &out.predicted[..f], &b.area[..f], &rows) {
+                Ok(a) => {
+                    all.add_soft_edge(a);
+                    Some(a)
+                }
+                Err(why) => {
+                    skipped.push(format!("{}: {why}", soft.display()));
+                    None
+                }
+            }
+        } else {
+            None
+        };
+        if let Some(l) = out.loss {
+            loss_sum += l;
+            loss_n += 1;
+        }
+        per_mesh.push(MeshReport {
+            source: b.meta.source.clone(),
+            area_accuracy: (one.meshes > 0).then_some(one.area_accuracy),
+            face_accuracy: (one.faces > 0).then_some(one.face_accuracy),
+            loss: out.loss,
+            soft_edge_accuracy: soft_acc,
+        });
+    }
+    Ok(EvalReport {
+        model: loaded.dir.display().to_string(),
+        data: data.dir.display().to_string(),
+        split: args.split.clone(),
+        attention,
+        classes: info.classes.clone(),
+        loss: (loss_n > 0).then(|| loss_sum / loss_n as f64),
+        summary: all.summary(),
+        meshes_per_second: samples.len() as f64 / secs.max(1e-9),
+        per_mesh,
+        soft_edge_skipped: skipped,
+    })
+}
+
+/// faces: [F] vertex triples of a bundle (the simplified mesh, in file order when the mesh
+/// needed no simplification, as MeshCNN meshes never do).
+fn bundle_faces(b: &Bundle) -> Vec<[u32; 3]> {
+    b.faces
+        .chunks_exact(3)
+        .map(|c| [c[0] as u32, c[1] as u32, c[2] as u32])
+        .collect()
+}
 
 /// Run `met eval`.
-pub fn run(args: &EvalArgs) -> crate::Result<()> {
-    let _ = args;
-    Err(crate::Error::invalid("met eval is not implemented yet"))
+pub fn run(args: &EvalArgs) -> Result<()> {
+    let report = evaluate(args)?;
+    eprint!("{}", table(&report));
+    let json = serde_json::to_string_pretty(&report).map_err(|e| Error::invalid(e.to_string()))?;
+    println!("{json}");
+    Ok(())
+}
+
+/// The readable summary printed on stderr.
+pub fn table(r: &EvalReport) -> String {
+    use std::fmt::Write;
+    let s = &r.summary;
+    let pct = |x: f64| format!("{:6.2}%", 100.0 * x);
+    let mut t = String::new();
+    let _ = writeln!(
+        t,
+        "met eval: {} on {} split `{}` ({} meshes, {} faces, {:?} attention)",
+        r.model, r.data, r.split, s.meshes, s.faces, r.attention
+    );
+    let _ = writeln!(t, "  area-weighted face accuracy  {}", pct(s.area_accuracy));
+    let _ = writeln!(t, "  face accuracy                {}", pct(s.face_accuracy));
+    let _ = writeln!(t, "  mean IoU                     {}", pct(s.mean_iou));
+    match s.soft_edge_accuracy {
+        Some(a) => {
+            let _ = writeln!(
+                t,
+                "  soft-edge accuracy (MeshCNN) {} over {} meshes",
+                pct(a),
+                s.soft_edge_meshes
+            );
+        }
+        None => {
+            let _ = writeln!(
+                t,
+                "  soft-edge accuracy (MeshCNN)       - (no .seseg files)"
+            );
+        }
+    }
+    for w in &r.soft_edge_skipped {
+        let _ = writeln!(t, "  skipped soft labels: {w}");
+    }
+    let width = r.classes.iter().map(|c| c.len()).max().unwrap_or(5).max(5);
+    let _ = writeln!(t, "  {:<width$}  IoU", "class");
+    for (c, iou) in r.classes.iter().zip(&s.iou) {
+        let _ = writeln!(t, "  {c:<width$}  {}", iou.map_or("     -".into(), pct));
+    }
+    let _ = writeln!(t, "  confusion (rows: truth, columns: predicted; faces)");
+    let _ = write!(t, "  {:<width$}", "");
+    for c in &r.classes {
+        let _ = write!(t, " {c:>9.9}");
+    }
+    let _ = writeln!(t);
+    for (c, row) in r.classes.iter().zip(&s.confusion) {
+        let _ = write!(t, "  {c:<width$}");
+        for v in row {
+            let _ = write!(t, " {v:>9}");
+        }
+        let _ = writeln!(t);
+    }
+    t
 }

@@ -8,7 +8,10 @@
 //! for the contracts between them.
 
 pub mod atomic;
+pub mod augment;
 pub mod bundle;
+pub mod checkpoint;
+pub mod data;
 pub mod dataset;
 pub mod error;
 pub mod eval;

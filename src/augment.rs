@@ -1,0 +1,225 @@
+//! Training-time augmentation of a bundle's feature rows (DESIGN.md section 6), from a seeded
+//! Rust RNG so that runs and resumes are reproducible (candle's CPU RNG cannot be seeded).
+//!
+//! Feature row layout: v1 v2 v3 (columns 0..9), unit normal (9..12), eigenvectors (12..).
+//! A uniformly random rotation R, an isotropic scale s and a translation t map every vertex
+//! v -> s R v + t; the normal of the transformed triangle is R n (scale and translation do not
+//! change a unit normal). Each eigenvector column is negated with probability 1/2 (eigenvectors
+//! are only defined up to sign). Padding rows are left zero.
+
+use crate::bundle::Bundle;
+use rand::Rng;
+
+/// Ranges of the random transform.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct AugmentSettings {
+    /// Scale drawn uniformly from [min_scale, max_scale].
+    pub min_scale: f32,
+    pub max_scale: f32,
+    /// Each translation coordinate drawn uniformly from [-translate, translate].
+    pub translate: f32,
+    pub rotate: bool,
+    pub flip_eigenvectors: bool,
+}
+
+impl Default for AugmentSettings {
+    fn default() -> Self {
+        Self {
+            min_scale: 0.8,
+            max_scale: 1.2,
+            translate: 0.1,
+            rotate: true,
+            flip_eigenvectors: true,
+        }
+    }
+}
+
+/// A uniformly distributed rotation matrix (row-major), from a uniform unit quaternion
+/// (Shoemake, "Uniform random rotations", Graphics Gems III).
+pub fn random_rotation(rng: &mut impl Rng) -> [[f32; 3]; 3] {
+    let (u1, u2, u3): (f64, f64, f64) = (rng.random(), rng.random(), rng.random());
+    let tau = std::f64::consts::TAU;
+    let (a, b) = ((1.0 - u1).sqrt(), u1.sqrt());
+    let (w, x, y, z) = (
+        a * (tau * u2).sin(),
+        a * (tau * u2).cos(),
+        b * (tau * u3).sin(),
+        b * (tau * u3).cos(),
+    );
+    let m = [
+        [
+            1.0 - 2.0 * (y * y + z * z),
+            2.0 * (x * y - w * z),
+            2.0 * (x * z + w * y),
+        ],
+        [
+            2.0 * (x * y + w * z),
+            1.0 - 2.0 * (x * x + z * z),
+            2.0 * (y * z - w * x),
+        ],
+        [
+            2.0 * (x * z - w * y),
+            2.0 * (y * z + w * x),
+            1.0 - 2.0 * (x * x + y * y),
+        ],
+    ];
+    m.map(|r| r.map(|v| v as f32))
+}
+
+fn apply(m: &[[f32; 3]; 3], v: &[f32]) -> [f32; 3] {
+    [0, 1, 2].map(|i| m[i][0] * v[0] + m[i][1] * v[1] + m[i][2] * v[2])
+}
+
+/// Augment the real feature rows of `bundle` in place.
+pub fn augment(bundle: &mut Bundle, settings: &AugmentSettings, rng: &mut impl Rng) {
+    let d = bundle.feature_dim();
+    let f = bundle.meta.num_faces.min(bundle.n);
+    let e = d - 12;
+    let rot = if settings.rotate {
+        random_rotation(rng)
+    } else {
+        [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
+    };
+    let scale = if settings.max_scale > settings.min_scale {
+        rng.random_range(settings.min_scale..=settings.max_scale)
+    } else {
+        settings.min_scale
+    };
+    let t = settings.translate.abs();
+    let shift: [f32; 3] = if t > 0.0 {
+        [0; 3].map(|_| rng.random_range(-t..=t))
+    } else {
+        [0.0; 3]
+    };
+    let signs: Vec<f32> = (0..e)
+        .map(|_| {
+            if settings.flip_eigenvectors && rng.random_bool(0.5) {
+                -1.0
+            } else {
+                1.0
+            }
+        })
+        .collect();
+    for row in bundle.features.chunks_exact_mut(d).take(f) {
+        for v in 0..3 {
+            let p = apply(&rot, &row[3 * v..3 * v + 3]);
+            for k in 0..3 {
+                row[3 * v + k] = scale * p[k] + shift[k];
+            }
+        }
+        let n = apply(&rot, &row[9..12]);
+        row[9..12].copy_from_slice(&n);
+        for (x, s) in row[12..].iter_mut().zip(&signs) {
+            *x *= s;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+
+    fn cross(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
+        [
+            a[1] * b[2] - a[2] * b[1],
+            a[2] * b[0] - a[0] * b[2],
+            a[0] * b[1] - a[1] * b[0],
+        ]
+    }
+
+    fn unit_normal(r: &[f32]) -> [f32; 3] {
+        let sub = |i: usize, j: usize| [0, 1, 2].map(|k| r[3 * i + k] - r[3 * j + k]);
+        let n = cross(sub(1, 0), sub(2, 0));
+        let l = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
+        n.map(|x| x / l)
+    }
+
+    /// A bundle of random triangles with consistent normals and random eigenvector columns.
+    fn random_bundle(rng: &mut impl Rng) -> Bundle {
+        let mut b = crate::bundle::tests::strip_bundle();
+        let d = b.feature_dim();
+        for row in b.features.chunks_exact_mut(d).take(2) {
+            for x in row[..9].iter_mut() {
+                *x = rng.random_range(-1.0..1.0);
+            }
+            let n = unit_normal(row);
+            row[9..12].copy_from_slice(&n);
+            for x in row[12..].iter_mut() {
+                *x = rng.random_range(0.1..1.0);
+            }
+        }
+        b
+    }
+
+    #[test]
+    fn rotation_is_orthonormal_with_det_one() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+        for _ in 0..100 {
+            let m = random_rotation(&mut rng);
+            for i in 0..3 {
+                for j in 0..3 {
+                    let dot: f32 = (0..3).map(|k| m[i][k] * m[j][k]).sum();
+                    assert!((dot - if i == j { 1.0 } else { 0.0 }).abs() < 1e-5);
+                }
+            }
+            let det = m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
+                - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
+                + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0]);
+            assert!((det - 1.0).abs() < 1e-5);
+        }
+    }
+
+    #[test]
+    fn normals_stay_unit_and_consistent_and_eigen_signs_flip() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        let mut flipped = [false, false];
+        let mut kept = [false, false];
+        for _ in 0..50 {
+            let orig = random_bundle(&mut rng);
+            let mut b = orig.clone();
+            augment(&mut b, &AugmentSettings::default(), &mut rng);
+            let d = b.feature_dim();
+            for (row, old) in b
+                .features
+                .chunks_exact(d)
+                .zip(orig.features.chunks_exact(d))
+                .take(2)
+            {
+                let n = &row[9..12];
+                let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
+                assert!((len - 1.0).abs() < 1e-4, "normal length {len}");
+                let want = unit_normal(row);
+                for k in 0..3 {
+                    assert!((n[k] - want[k]).abs() < 1e-3, "{n:?} vs {want:?}");
+                }
+                for j in 0..2 {
+                    assert_eq!(row[12 + j].abs(), old[12 + j].abs());
+                    flipped[j] |= row[12 + j] == -old[12 + j];
+                    kept[j] |= row[12 + j] == old[12 + j];
+                }
+                assert_ne!(&row[..9], &old[..9]);
+            }
+            // Padding rows stay zero.
+            assert!(b.features[2 * d..].iter().all(|&x| x == 0.0));
+        }
+        assert_eq!(flipped, [true, true]);
+        assert_eq!(kept, [true, true]);
+    }
+
+    #[test]
+    fn same_seed_same_augmentation() {
+        let b0 = crate::bundle::tests::strip_bundle();
+        let run = |seed| {
+            let mut b = b0.clone();
+            augment(
+                &mut b,
+                &AugmentSettings::default(),
+                &mut rand_chacha::ChaCha8Rng::seed_from_u64(seed),
+            );
+            b.features
+        };
+        assert_eq!(run(3), run(3));
+        assert_ne!(run(3), run(4));
+    }
+}

@@ -1,0 +1,448 @@
+//! Model directories: `config.json` (model config, prep settings, class names, attention) and
+//! `model.safetensors` (weights under the checkpoint keys of DESIGN.md section 5). A training
+//! checkpoint (`runs/NAME/last/`) adds `optimizer.safetensors` and `state.json`.
+//!
+//! A directory is replaced as a whole: its files are written into a fresh temporary directory
+//! beside it, which is then renamed over the old one (the old one is parked as `.NAME.old` for
+//! the instant between the two renames, and [`recover`] puts it back if a run died there).
+//! A killed run therefore leaves the previous complete checkpoint, never a mix of two.
+
+use crate::bundle::Bundle;
+use crate::error::{Error, Result};
+use crate::model::{Attention, Config, MeT};
+use crate::prep::PrepSettings;
+use candle_core::{DType, Device, Tensor};
+use candle_nn::{VarBuilder, VarMap};
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+/// Value of the `format` key of `config.json`.
+pub const FORMAT: &str = "met-model";
+pub const VERSION: u32 = 1;
+pub const CONFIG_FILE: &str = "config.json";
+pub const WEIGHTS_FILE: &str = "model.safetensors";
+
+/// `config.json` of a model directory.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct ModelInfo {
+    /// Always "met-model".
+    pub format: String,
+    pub version: u32,
+    pub model: Config,
+    /// How `met predict` must prepare a new mesh (the settings the training data was made with).
+    pub prep: PrepSettings,
+    /// Class names, index = 0-based label.
+    pub classes: Vec<String>,
+    /// Attention the model was trained with; eval and predict use it unless told otherwise.
+    pub attention: Attention,
+}
+
+impl ModelInfo {
+    pub fn new(
+        model: Config,
+        prep: PrepSettings,
+        classes: Vec<String>,
+        attention: Attention,
+    ) -> Self {
+        Self {
+            format: FORMAT.into(),
+            version: VERSION,
+            model,
+            prep,
+            classes,
+            attention,
+        }
+    }
+
+    /// Refuse a bundle the model cannot run on, naming the bundle and the mismatch.
+    pub fn check_fits(&self, bundle: &Bundle, path: &Path) -> Result<()> {
+        let cfg = &self.model;
+        let bad = |msg: String| Err(Error::input(path, msg));
+        if bundle.feature_dim() != cfg.in_dim {
+            return bad(format!(
+                "bundle has 12 + {} feature columns but the model expects in_dim {} \
+                 (prepared with different --eigenvectors?)",
+                bundle.meta.eigenvectors, cfg.in_dim
+            ));
+        }
+        if bundle.meta.num_clusters > cfg.max_clusters {
+            return bad(format!(
+                "bundle has {} clusters but the model's cluster embedding holds {} (max_clusters)",
+                bundle.meta.num_clusters, cfg.max_clusters
+            ));
+        }
+        if let Some(&l) = bundle.labels.iter().find(|&&l| l >= cfg.num_classes as i64) {
+            return bad(format!(
+                "bundle has label {l} but the model has {} classes",
+                cfg.num_classes
+            ));
+        }
+        Ok(())
+    }
+
+    /// Refuse a prepared data set whose classes differ from the model's.
+    pub fn check_classes(&self, classes: &[String], manifest: &Path) -> Result<()> {
+        if classes.len() != self.model.num_classes {
+            return Err(Error::input(
+                manifest,
+                format!(
+                    "data set has {} classes ({}) but the model has {} ({})",
+                    classes.len(),
+                    classes.join(", "),
+                    self.model.num_classes,
+                    self.classes.join(", ")
+                ),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// A model loaded for inference: plain tensors, no `Var`s, so forward passes record no graph.
+pub struct LoadedModel {
+    pub info: ModelInfo,
+    pub model: MeT,
+    pub dir: PathBuf,
+}
+
+/// Put back a directory parked by an interrupted [`write_dir`].
+pub fn recover(dir: &Path) -> Result<()> {
+    let old = parked(dir);
+    if !dir.exists() && old.exists() {
+        std::fs::rename(&old, dir).map_err(|e| Error::io(dir, e))?;
+    }
+    Ok(())
+}
+
+fn parked(dir: &Path) -> PathBuf {
+    let name = dir
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "dir".into());
+    dir.with_file_name(format!(".{name}.old"))
+}
+
+/// Replace the directory `dir` as a whole by what `fill` writes into the path it is given.
+pub fn write_dir(dir: &Path, fill: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
+    let parent = match dir.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    std::fs::create_dir_all(&parent).map_err(|e| Error::io(&parent, e))?;
+    recover(dir)?;
+    let tmp = tempfile::Builder::new()
+        .prefix(".met-tmp-")
+        .tempdir_in(&parent)
+        .map_err(|e| Error::io(&parent, e))?;
+    fill(tmp.path())?;
+    let old = parked(dir);
+    if old.exists() {
+        std::fs::remove_dir_all(&old).map_err(|e| Error::io(&old, e))?;
+    }
+    if dir.exists() {
+        std::fs::rename(dir, &old).map_err(|e| Error::io(dir, e))?;
+    }
+    let tmp = tmp.keep();
+    std::fs::rename(&tmp, dir).map_err(|e| Error::io(dir, e))?;
+    if old.exists() {
+        std::fs::remove_dir_all(&old).map_err(|e| Error::io(&old, e))?;
+    }
+    Ok(())
+}
+
+/// Serialise named tensors to safetensors bytes (sorted by name, so files are reproducible).
+pub fn tensors_to_bytes(tensors: &[(String, Tensor)]) -> Result<Vec<u8>> {
+    let mut sorted: Vec<&(String, Tensor)> = tensors.iter().collect();
+    sorted.sort_by(|a, b| a.0.cmp(&b.0));
+    let views = sorted.iter().map(|(k, t)| (k.as_str(), t));
+    safetensors::serialize(views, None)
+        .map_err(|e| Error::invalid(format!("safetensors serialisation: {e}")))
+}
+
+/// The variables of `varmap` as detached tensors, by checkpoint key.
+pub fn varmap_tensors(varmap: &VarMap) -> Vec<(String, Tensor)> {
+    let data = varmap.data().lock().unwrap_or_else(|e| e.into_inner());
+    data.iter()
+        .map(|(k, v)| (k.clone(), v.as_tensor().detach()))
+        .collect()
+}
+
+/// Write `config.json` and `model.safetensors` into `dir` (a directory being filled by
+/// [`write_dir`]; each file is itself written atomically).
+pub fn write_model_files(dir: &Path, info: &ModelInfo, varmap: &VarMap) -> Result<()> {
+    crate::atomic::write_json(&dir.join(CONFIG_FILE), info)?;
+    let bytes = tensors_to_bytes(&varmap_tensors(varmap))?;
+    crate::atomic::write_bytes(&dir.join(WEIGHTS_FILE), &bytes)
+}
+
+/// The model directory `path` names: `path` itself when it holds `config.json`, else the
+/// `best/` checkpoint of the run folder `path`.
+pub fn resolve(path: &Path) -> Result<PathBuf> {
+    if !path.exists() {
+        return Err(Error::input(path, "model directory not found"));
+    }
+    if path.join(CONFIG_FILE).exists() {
+        return Ok(path.to_path_buf());
+    }
+    let best = path.join("best");
+    recover(&best)?;
+    if best.join(CONFIG_FILE).exists() {
+        return Ok(best);
+    }
+    Err(Error::input(
+        path,
+        format!("not a model directory: no {CONFIG_FILE} (nor best/{CONFIG_FILE})"),
+    ))
+}
+
+/// Read `config.json` of a model directory.
+pub fn read_info(dir: &Path) -> Result<ModelInfo> {
+    recover(dir)?;
+    if !dir.is_dir() {
+        return Err(Error::input(dir, "model directory not found"));
+    }
+    let path = dir.join(CONFIG_FILE);
+    let text = std::fs::read_to_string(&path).map_err(|e| Error::io(&path, e))?;
+    let info: ModelInfo = serde_json::from_str(&text)
+        .map_err(|e| Error::input(&path, format!("not a valid met model config: {e}")))?;
+    if info.format != FORMAT {
+        return Err(Error::input(&path, format!("format is not `{FORMAT}`")));
+    }
+    if info.version > VERSION {
+        return Err(Error::input(
+            &path,
+            format!("model version {} is newer than this met", info.version),
+        ));
+    }
+    if info.classes.len() != info.model.num_classes {
+        return Err(Error::input(
+            &path,
+            format!(
+                "{} class names for a model with {} classes",
+                info.classes.len(),
+                info.model.num_classes
+            ),
+        ));
+    }
+    Ok(info)
+}
+
+/// Read a safetensors file into named tensors on `device`, with a clear error if it is not one.
+pub fn read_tensors(path: &Path, device: &Device) -> Result<HashMap<String, Tensor>> {
+    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    safetensors::SafeTensors::deserialize(&bytes)
+        .map_err(|e| Error::input(path, format!("not a valid safetensors file: {e}")))?;
+    candle_core::safetensors::load_buffer(&bytes, device)
+        .map_err(|e| Error::input(path, format!("cannot read tensors: {e}")))
+}
+
+/// Load a model directory (or a run folder's `best/`, see [`resolve`]) for inference.
+pub fn load(path: &Path, device: &Device) -> Result<LoadedModel> {
+    let dir = resolve(path)?;
+    let dir = dir.as_path();
+    let info = read_info(dir)?;
+    let path = dir.join(WEIGHTS_FILE);
+    let tensors = read_tensors(&path, device)?;
+    let vb = VarBuilder::from_tensors(tensors, DType::F32, device);
+    let model = MeT::new(&info.model, vb)
+        .map_err(|e| Error::input(&path, format!("weights do not fit config.json: {e}")))?;
+    Ok(LoadedModel {
+        info,
+        model,
+        dir: dir.to_path_buf(),
+    })
+}
+
+/// Overwrite the variables of `varmap` (already created by `MeT::new`) with saved tensors;
+/// every variable must be present with its shape. `path` names the file in errors.
+pub fn assign_varmap(
+    varmap: &VarMap,
+    tensors: &HashMap<String, Tensor>,
+    path: &Path,
+) -> Result<()> {
+    let data = varmap.data().lock().unwrap_or_else(|e| e.into_inner());
+    for (name, var) in data.iter() {
+        let t = tensors
+            .get(name)
+            .ok_or_else(|| Error::input(path, format!("tensor `{name}` missing")))?;
+        if t.dims() != var.dims() {
+            return Err(Error::input(
+                path,
+                format!(
+                    "tensor `{name}` has shape {:?}, the model needs {:?}",
+                    t.dims(),
+                    var.dims()
+                ),
+            ));
+        }
+        var.set(&t.to_dtype(var.dtype())?)?;
+    }
+    Ok(())
+}
+
+/// `--device`: where tensors live.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
+pub enum DeviceArg {
+    #[default]
+    Cpu,
+    /// The first CUDA GPU (needs a build with `--features cuda`).
+    Cuda,
+}
+
+impl DeviceArg {
+    pub fn device(self) -> Result<Device> {
+        match self {
+            DeviceArg::Cpu => Ok(Device::Cpu),
+            #[cfg(feature = "cuda")]
+            DeviceArg::Cuda => Device::new_cuda(0)
+                .map_err(|e| Error::invalid(format!("cannot open CUDA device 0: {e}"))),
+            #[cfg(not(feature = "cuda"))]
+            DeviceArg::Cuda => Err(Error::invalid(
+                "--device cuda: this met was built without CUDA; rebuild with `cargo build --release --features cuda`",
+            )),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::Batch;
+
+    fn info() -> ModelInfo {
+        let mut cfg = Config::small(14, 2);
+        cfg.layers = 1;
+        ModelInfo::new(
+            cfg,
+            PrepSettings::default(),
+            vec!["a".into(), "b".into()],
+            Attention::Dense,
+        )
+    }
+
+    #[test]
+    fn save_then_load_gives_identical_logits() {
+        let dev = Device::Cpu;
+        let info = info();
+        let varmap = VarMap::new();
+        let model = MeT::new(
+            &info.model,
+            VarBuilder::from_varmap(&varmap, DType::F32, &dev),
+        )
+        .unwrap();
+        let b = crate::bundle::tests::strip_bundle();
+        let batch = Batch::from_bundles(&[&b], &dev).unwrap();
+        let want = model.forward(&batch, Attention::Dense, false).unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        let m = dir.path().join("model");
+        write_dir(&m, |d| write_model_files(d, &info, &varmap)).unwrap();
+        let loaded = load(&m, &dev).unwrap();
+        assert_eq!(loaded.info, info);
+        let got = loaded
+            .model
+            .forward(&batch, Attention::Dense, false)
+            .unwrap();
+        assert!(!got.track_op(), "inference recorded a graph");
+        assert_eq!(
+            got.flatten_all().unwrap().to_vec1::<f32>().unwrap(),
+            want.flatten_all().unwrap().to_vec1::<f32>().unwrap()
+        );
+        // A run folder resolves to its best/ model.
+        write_dir(&dir.path().join("best"), |d| {
+            write_model_files(d, &info, &varmap)
+        })
+        .unwrap();
+        assert_eq!(resolve(dir.path()).unwrap(), dir.path().join("best"));
+    }
+
+    #[test]
+    fn config_that_does_not_fit_is_refused() {
+        let b = crate::bundle::tests::strip_bundle(); // E = 2, 2 clusters, labels 0..2
+        let p = Path::new("x.safetensors");
+        let mut i = info();
+        assert!(i.check_fits(&b, p).is_ok());
+        i.model.in_dim = 28;
+        let e = i.check_fits(&b, p).unwrap_err().to_string();
+        assert!(
+            e.contains("x.safetensors") && e.contains("in_dim 28"),
+            "{e}"
+        );
+        let mut i = info();
+        i.model.max_clusters = 1;
+        assert!(i
+            .check_fits(&b, p)
+            .unwrap_err()
+            .to_string()
+            .contains("max_clusters"));
+        let mut i = info();
+        i.model.num_classes = 1;
+        i.classes.pop();
+        assert!(i
+            .check_fits(&b, p)
+            .unwrap_err()
+            .to_string()
+            .contains("label 1"));
+        let e = i
+            .check_classes(&["a".into(), "b".into()], Path::new("m.json"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.starts_with("m.json: data set has 2 classes"), "{e}");
+    }
+
+    #[test]
+    fn missing_or_corrupt_model_directory_is_a_clear_error() {
+        let dev = Device::Cpu;
+        let dir = tempfile::tempdir().unwrap();
+        let e = load(&dir.path().join("nope"), &dev)
+            .err()
+            .unwrap()
+            .to_string();
+        assert!(e.contains("nope") && e.contains("not found"), "{e}");
+        let e = load(dir.path(), &dev).err().unwrap().to_string();
+        assert!(e.contains("not a model directory"), "{e}");
+        let m = dir.path().join("m");
+        std::fs::create_dir(&m).unwrap();
+        std::fs::write(m.join(CONFIG_FILE), "{ not json").unwrap();
+        let e = load(&m, &dev).err().unwrap().to_string();
+        assert!(
+            e.contains("config.json") && e.contains("not a valid"),
+            "{e}"
+        );
+        crate::atomic::write_json(&m.join(CONFIG_FILE), &info()).unwrap();
+        let e = load(&m, &dev).err().unwrap().to_string();
+        assert!(e.contains("model.safetensors"), "{e}");
+        std::fs::write(m.join(WEIGHTS_FILE), b"garbage").unwrap();
+        let e = load(&m, &dev).err().unwrap().to_string();
+        assert!(
+            e.contains("model.safetensors") && e.contains("not a valid"),
+            "{e}"
+        );
+        // Valid safetensors with the wrong tensors.
+        let t = vec![("x".to_string(), Tensor::zeros(2, DType::F32, &dev).unwrap())];
+        std::fs::write(m.join(WEIGHTS_FILE), tensors_to_bytes(&t).unwrap()).unwrap();
+        let e = load(&m, &dev).err().unwrap().to_string();
+        assert!(
+            e.contains("model.safetensors") && e.contains("do not fit"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn interrupted_swap_is_recovered() {
+        let dir = tempfile::tempdir().unwrap();
+        let d = dir.path().join("last");
+        write_dir(&d, |p| crate::atomic::write_bytes(&p.join("a"), b"1")).unwrap();
+        write_dir(&d, |p| crate::atomic::write_bytes(&p.join("a"), b"2")).unwrap();
+        assert_eq!(std::fs::read(d.join("a")).unwrap(), b"2");
+        // A fill that fails leaves the old directory.
+        let r = write_dir(&d, |_| Err(Error::invalid("killed")));
+        assert!(r.is_err());
+        assert_eq!(std::fs::read(d.join("a")).unwrap(), b"2");
+        // Killed between the two renames: only the parked copy exists.
+        std::fs::rename(&d, parked(&d)).unwrap();
+        recover(&d).unwrap();
+        assert_eq!(std::fs::read(d.join("a")).unwrap(), b"2");
+        let names: Vec<_> = std::fs::read_dir(dir.path()).unwrap().collect();
+        assert_eq!(names.len(), 1, "temporary directories left behind");
+    }
+}

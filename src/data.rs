@@ -1,0 +1,240 @@
+//! Prepared data sets (the output of `met prep`): the manifest, its splits, the validation
+//! hold-out, and the label/weight tensors of a batch.
+
+use crate::bundle::Bundle;
+use crate::error::{Error, Result};
+use crate::prep::Manifest;
+use candle_core::{Device, Tensor};
+use rand::seq::SliceRandom;
+use rand::SeedableRng;
+use std::path::{Path, PathBuf};
+
+pub const MANIFEST_FILE: &str = "manifest.json";
+
+/// A prepared folder and its manifest.
+#[derive(Debug, Clone)]
+pub struct PreparedData {
+    pub dir: PathBuf,
+    pub manifest: Manifest,
+}
+
+/// One loaded bundle and the file it came from.
+#[derive(Debug, Clone)]
+pub struct Sample {
+    pub path: PathBuf,
+    pub bundle: Bundle,
+}
+
+impl Sample {
+    /// The mesh's stem (`0001` for `train/0001.obj`), used to find its `.seseg` file.
+    pub fn stem(&self) -> String {
+        Path::new(&self.bundle.meta.source)
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default()
+    }
+}
+
+impl PreparedData {
+    /// Read `<dir>/manifest.json`.
+    pub fn open(dir: &Path) -> Result<Self> {
+        if !dir.is_dir() {
+            return Err(Error::input(
+                dir,
+                "prepared data folder not found (make it with `met prep`)",
+            ));
+        }
+        let path = dir.join(MANIFEST_FILE);
+        let text = std::fs::read_to_string(&path).map_err(|e| match e.kind() {
+            std::io::ErrorKind::NotFound => Error::input(
+                &path,
+                "not found: not a prepared data folder (make it with `met prep`)",
+            ),
+            _ => Error::io(&path, e),
+        })?;
+        let manifest: Manifest = serde_json::from_str(&text)
+            .map_err(|e| Error::input(&path, format!("not a valid met manifest: {e}")))?;
+        if manifest.format != "met-manifest" {
+            return Err(Error::input(&path, "format is not `met-manifest`"));
+        }
+        if manifest.classes.is_empty() {
+            return Err(Error::input(&path, "the manifest lists no classes"));
+        }
+        Ok(Self {
+            dir: dir.to_path_buf(),
+            manifest,
+        })
+    }
+
+    pub fn manifest_path(&self) -> PathBuf {
+        self.dir.join(MANIFEST_FILE)
+    }
+
+    /// Bundle paths of `split`; an absent or empty split is an error naming the manifest.
+    pub fn split_paths(&self, split: &str) -> Result<Vec<PathBuf>> {
+        let list = self.manifest.splits.get(split).ok_or_else(|| {
+            let have: Vec<&str> = self.manifest.splits.keys().map(|s| s.as_str()).collect();
+            Error::input(
+                self.manifest_path(),
+                format!("no split `{split}` (splits: {})", have.join(", ")),
+            )
+        })?;
+        if list.is_empty() {
+            return Err(Error::input(
+                self.manifest_path(),
+                format!("split `{split}` holds no meshes"),
+            ));
+        }
+        Ok(list.iter().map(|p| self.dir.join(p)).collect())
+    }
+
+    /// Load every bundle of `split` (in parallel); all must share N and E.
+    pub fn load_split(&self, split: &str) -> Result<Vec<Sample>> {
+        use rayon::prelude::*;
+        let paths = self.split_paths(split)?;
+        let samples = paths
+            .par_iter()
+            .map(|p| {
+                Bundle::load(p).map(|bundle| Sample {
+                    path: p.clone(),
+                    bundle,
+                })
+            })
+            .collect::<Result<Vec<_>>>()?;
+        let first = &samples[0].bundle;
+        for s in &samples {
+            if s.bundle.n != first.n || s.bundle.feature_dim() != first.feature_dim() {
+                return Err(Error::input(
+                    &s.path,
+                    format!(
+                        "bundle is padded to {} rows with {} features, {} has {} and {}",
+                        s.bundle.n,
+                        s.bundle.feature_dim(),
+                        samples[0].path.display(),
+                        first.n,
+                        first.feature_dim()
+                    ),
+                ));
+            }
+        }
+        Ok(samples)
+    }
+
+    /// Where a mesh's MeshCNN soft labels would be.
+    pub fn seseg_path(&self, stem: &str) -> PathBuf {
+        Path::new(&self.manifest.root)
+            .join("sseg")
+            .join(format!("{stem}.seseg"))
+    }
+}
+
+/// Indices (into a list of `n` training meshes) held out for validation: 6%, rounded, at least
+/// one when there are two or more meshes; chosen by `seed`. Sorted.
+pub fn validation_indices(n: usize, seed: u64) -> Vec<usize> {
+    if n < 2 {
+        return Vec::new();
+    }
+    let k = ((n as f64 * 0.06).round() as usize).clamp(1, n - 1);
+    let mut idx: Vec<usize> = (0..n).collect();
+    idx.shuffle(&mut rand_chacha::ChaCha8Rng::seed_from_u64(
+        seed ^ 0x05ee_d0f7_a11d,
+    ));
+    let mut val = idx[..k].to_vec();
+    val.sort_unstable();
+    val
+}
+
+/// Loss targets of a batch.
+pub struct Targets {
+    /// labels: [B, N] i64, 0 where excluded (the weight is then 0)
+    pub labels: Tensor,
+    /// weights: [B, N] f32, area / labelled mesh area on labelled real faces, else 0
+    pub weights: Tensor,
+    /// Meshes with at least one labelled face of positive area.
+    pub meshes: usize,
+}
+
+/// Build the label and weight tensors of `bundles` (same order as the batch).
+pub fn targets(bundles: &[&Bundle], device: &Device) -> candle_core::Result<Targets> {
+    let n = bundles.first().map_or(0, |b| b.n);
+    let mut labels = Vec::with_capacity(bundles.len() * n);
+    let mut weights = Vec::with_capacity(bundles.len() * n);
+    let mut meshes = 0;
+    for b in bundles {
+        let f = b.meta.num_faces.min(n);
+        let labelled = |i: usize| i < f && b.labels[i] >= 0;
+        let total: f64 = (0..n)
+            .filter(|&i| labelled(i))
+            .map(|i| b.area[i] as f64)
+            .sum();
+        if total > 0.0 {
+            meshes += 1;
+        }
+        for i in 0..n {
+            if labelled(i) && total > 0.0 {
+                labels.push(b.labels[i]);
+                weights.push((b.area[i] as f64 / total) as f32);
+            } else {
+                labels.push(0);
+                weights.push(0.0);
+            }
+        }
+    }
+    Ok(Targets {
+        labels: Tensor::from_vec(labels, (bundles.len(), n), device)?,
+        weights: Tensor::from_vec(weights, (bundles.len(), n), device)?,
+        meshes,
+    })
+}
+
+/// Area-weighted cross-entropy of each mesh: the sum over its labelled faces of
+/// -log p(label) * area / labelled mesh area (0 for a mesh without labels).
+/// logits: [B, N, C], labels/weights: [B, N]  ->  [B]
+pub fn weighted_cross_entropy(logits: &Tensor, t: &Targets) -> candle_core::Result<Tensor> {
+    // log_softmax is built from max/sub/exp/sum/log, all of which have a backward pass.
+    let logp = candle_nn::ops::log_softmax(logits, candle_core::D::Minus1)?;
+    let picked = logp.gather(&t.labels.unsqueeze(2)?, 2)?.squeeze(2)?;
+    (picked * &t.weights)?.sum(1)?.neg()
+}
+
+/// Per-face argmax of `logits` ([B, N, C]) as rows of u32, one row per mesh.
+pub fn argmax_rows(logits: &Tensor) -> candle_core::Result<Vec<Vec<u32>>> {
+    logits
+        .argmax(candle_core::D::Minus1)?
+        .to_dtype(candle_core::DType::U32)?
+        .to_vec2::<u32>()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn validation_share() {
+        assert!(validation_indices(0, 1).is_empty());
+        assert!(validation_indices(1, 1).is_empty());
+        assert_eq!(validation_indices(2, 1).len(), 1);
+        assert_eq!(validation_indices(4, 1).len(), 1);
+        assert_eq!(validation_indices(252, 1).len(), 15);
+        assert_eq!(validation_indices(252, 1), validation_indices(252, 1));
+        assert_ne!(validation_indices(252, 1), validation_indices(252, 2));
+    }
+
+    #[test]
+    fn cross_entropy_is_area_weighted_and_skips_padding() {
+        let b = crate::bundle::tests::strip_bundle(); // areas 0.5, 0.5; labels 0, 1
+        let dev = Device::Cpu;
+        let t = targets(&[&b], &dev).unwrap();
+        assert_eq!(t.meshes, 1);
+        // Face 0: p(0) = 1/2 ; face 1: p(1) = e/(e+1); padding rows: huge wrong logits.
+        let logits =
+            Tensor::new(&[[[0f32, 0.], [0., 1.], [100., -100.], [0., 50.]]], &dev).unwrap();
+        let loss = weighted_cross_entropy(&logits, &t)
+            .unwrap()
+            .to_vec1::<f32>()
+            .unwrap()[0];
+        let e = std::f32::consts::E;
+        let want = 0.5 * 2f32.ln() + 0.5 * -(e / (e + 1.0)).ln();
+        assert!((loss - want).abs() < 1e-5, "{loss} vs {want}");
+    }
+}

@@ -1,0 +1,656 @@
+//! `met train`: fit MeT on a prepared data set (DESIGN.md section 6).
+//!
+//! A run folder holds `last/` (model, optimiser moments, `state.json`; rewritten every epoch),
+//! `best/` (the model with the best validation accuracy so far) and `metrics.jsonl` (one line
+//! per epoch). Both checkpoints are replaced as whole directories ([`checkpoint::write_dir`]),
+//! so a killed run keeps the previous complete one, and `--resume` continues from `last/`.
+
+pub mod optim;
+
+use crate::augment::{augment, AugmentSettings};
+use crate::bundle::Bundle;
+use crate::checkpoint::{self, DeviceArg, ModelInfo};
+use crate::data::{self, PreparedData, Sample};
+use crate::error::{Error, Result};
+use crate::metrics::{MeshPrediction, Metrics};
+use crate::model::{Attention, Batch, Config, MeT};
+use candle_core::{DType, Device, Tensor};
+use candle_nn::{VarBuilder, VarMap};
+use optim::{AdamW, AdamWParams, GradAccumulator};
+use rand::seq::SliceRandom;
+use rand::SeedableRng;
+use std::collections::HashMap;
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+pub const STATE_FILE: &str = "state.json";
+pub const OPTIMIZER_FILE: &str = "optimizer.safetensors";
+pub const METRICS_FILE: &str = "metrics.jsonl";
+
+/// Model size presets of DESIGN.md section 5.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
+pub enum Preset {
+    /// d_t 128, d_p 256, 4 layers, 4 heads.
+    #[default]
+    Small,
+    /// The paper's widths: d_t 512, d_p 1024, 4 layers, 8 heads.
+    Paper,
+}
+
+impl Preset {
+    pub fn config(self, in_dim: usize, num_classes: usize) -> Config {
+        match self {
+            Preset::Small => Config::small(in_dim, num_classes),
+            Preset::Paper => Config::paper(in_dim, num_classes),
+        }
+    }
+}
+
+/// Arguments of `met train`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct TrainArgs {
+    /// Prepared data folder (the output of `met prep`).
+    #[arg(long)]
+    pub data: PathBuf,
+    /// Run folder; `best/`, `last/` and `metrics.jsonl` are written here.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Model size preset [default: small].
+    #[arg(long, value_enum)]
+    pub preset: Option<Preset>,
+    /// JSON object of model config fields (d_t, d_p, layers, heads, dropout, max_clusters, ...);
+    /// fields left out come from --preset, in_dim and num_classes from the data.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Total number of epochs (with --resume: up to this many in all).
+    #[arg(long, default_value_t = 100)]
+    pub epochs: usize,
+    /// Meshes per optimiser step.
+    #[arg(long, default_value_t = 12)]
+    pub batch_size: usize,
+    /// Meshes per forward pass; gradients accumulate over the micro-batches of a batch
+    /// [default: min(2, --batch-size)].
+    #[arg(long)]
+    pub micro_batch: Option<usize>,
+    /// AdamW learning rate.
+    #[arg(long, default_value_t = 5e-5)]
+    pub lr: f64,
+    /// AdamW decoupled weight decay.
+    #[arg(long, default_value_t = 0.01)]
+    pub weight_decay: f64,
+    /// Seed of the validation split, the shuffling and the augmentation [default: 0; with
+    /// --resume: the run's]. Weight init and dropout use candle's RNG, which is not seeded.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Where to compute.
+    #[arg(long, value_enum, default_value_t)]
+    pub device: DeviceArg,
+    /// Continue the run in --out from its `last/` checkpoint (model and optimiser state).
+    #[arg(long)]
+    pub resume: bool,
+    /// Attention implementation for training [default: dense; with --resume: the run's].
+    #[arg(long, value_enum)]
+    pub attention: Option<Attention>,
+    /// Split of the manifest to train on (6% of it is held out for validation).
+    #[arg(long, default_value = "train")]
+    pub split: String,
+    /// Train on the meshes as prepared (no rotation, scaling, translation, sign flips).
+    #[arg(long)]
+    pub no_augment: bool,
+}
+
+/// `last/state.json` (and `best/state.json`).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct TrainState {
+    /// Epochs completed.
+    pub epoch: usize,
+    /// Optimiser steps taken.
+    pub step: u64,
+    pub seed: u64,
+    /// Validation accuracy of this checkpoint's epoch (train accuracy without validation set).
+    pub val_accuracy: Option<f64>,
+    /// Best validation accuracy of the run so far (the one in `best/`).
+    pub best_val_accuracy: Option<f64>,
+    /// Sources of the meshes held out for validation.
+    pub validation: Vec<String>,
+    pub optimizer: AdamWParams,
+    pub batch_size: usize,
+    pub micro_batch: usize,
+    pub augment: Option<AugmentSettings>,
+}
+
+/// One line of `metrics.jsonl`.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct EpochMetrics {
+    pub epoch: usize,
+    pub step: u64,
+    pub train_loss: f64,
+    pub train_accuracy: f64,
+    pub val_loss: Option<f64>,
+    pub val_accuracy: Option<f64>,
+    /// Wall time of the epoch, validation and checkpoints included.
+    pub seconds: f64,
+    /// Training meshes per second (forward + backward + update, validation excluded).
+    pub meshes_per_second: f64,
+}
+
+const DEFAULT_MICRO_BATCH: usize = 2;
+
+/// Run `met train`.
+pub fn run(args: &TrainArgs) -> Result<()> {
+    if args.batch_size == 0 {
+        return Err(Error::invalid("--batch-size must be at least 1"));
+    }
+    let micro = args
+        .micro_batch
+        .unwrap_or(DEFAULT_MICRO_BATCH.min(args.batch_size));
+    if micro == 0 {
+        return Err(Error::invalid("--micro-batch must be at least 1"));
+    }
+    if micro > args.batch_size {
+        return Err(Error::invalid(format!(
+            "--micro-batch {micro} is larger than --batch-size {}",
+            args.batch_size
+        )));
+    }
+    if args.epochs == 0 {
+        return Err(Error::invalid("--epochs must be at least 1"));
+    }
+    if args.resume && (args.preset.is_some() || args.config.is_some()) {
+        return Err(Error::invalid(
+            "--resume continues with the run's own model config; drop --preset/--config",
+        ));
+    }
+    let device = args.device.device()?;
+    let data = PreparedData::open(&args.data)?;
+    let samples = data.load_split(&args.split)?;
+    let last_dir = args.out.join("last");
+    let best_dir = args.out.join("best");
+    checkpoint::recover(&last_dir)?;
+    checkpoint::recover(&best_dir)?;
+
+    // Model config and the state to continue from.
+    let resumed: Option<TrainState> = if args.resume {
+        if !last_dir.join(checkpoint::CONFIG_FILE).exists() {
+            return Err(Error::input(&last_dir, "no checkpoint to resume from"));
+        }
+        Some(read_json(&last_dir.join(STATE_FILE))?)
+    } else {
+        if last_dir.exists() || best_dir.exists() {
+            return Err(Error::input(
+                &args.out,
+                "already holds a training run; pass --resume to continue it or choose another --out",
+            ));
+        }
+        None
+    };
+    let info = match &resumed {
+        Some(_) => {
+            let mut info = checkpoint::read_info(&last_dir)?;
+            if let Some(a) = args.attention {
+                info.attention = a;
+            }
+            info
+        }
+        None => {
+            let first = &samples[0].bundle;
+            let cfg = model_config(args, first.feature_dim(), data.manifest.classes.len())?;
+            ModelInfo::new(
+                cfg,
+                data.manifest.settings,
+                data.manifest.classes.clone(),
+                args.attention.unwrap_or_default(),
+            )
+        }
+    };
+    info.check_classes(&data.manifest.classes, &data.manifest_path())?;
+    for s in &samples {
+        info.check_fits(&s.bundle, &s.path)?;
+    }
+
+    let varmap = VarMap::new();
+    let model = MeT::new(
+        &info.model,
+        VarBuilder::from_varmap(&varmap, DType::F32, &device),
+    )?;
+    let params = AdamWParams {
+        lr: args.lr,
+        weight_decay: args.weight_decay,
+        ..Default::default()
+    };
+    let mut opt = AdamW::new(&varmap, params)?;
+    let seed = match &resumed {
+        Some(st) => {
+            let w = last_dir.join(checkpoint::WEIGHTS_FILE);
+            checkpoint::assign_varmap(&varmap, &checkpoint::read_tensors(&w, &device)?, &w)?;
+            let o = last_dir.join(OPTIMIZER_FILE);
+            opt.load_state(&checkpoint::read_tensors(&o, &device)?, st.step, &o)?;
+            st.seed
+        }
+        None => args.seed.unwrap_or(0),
+    };
+
+    // Validation hold-out: 6% of the training split, by seed.
+    let val_idx = data::validation_indices(samples.len(), seed);
+    let validation: Vec<String> = val_idx
+        .iter()
+        .map(|&i| samples[i].bundle.meta.source.clone())
+        .collect();
+    if let Some(st) = &resumed {
+        if st.validation != validation {
+            return Err(Error::input(
+                data.manifest_path(),
+                "the training split changed since this run started (validation meshes differ)",
+            ));
+        }
+    }
+    let train_idx: Vec<usize> = (0..samples.len())
+        .filter(|i| val_idx.binary_search(i).is_err())
+        .collect();
+    let augment_settings = (!args.no_augment).then(AugmentSettings::default);
+
+    let metrics_path = args.out.join(METRICS_FILE);
+    let start_epoch = resumed.as_ref().map_or(0, |s| s.epoch);
+    let mut history = read_history(&metrics_path, start_epoch)?;
+    let mut best = match &resumed {
+        Some(_) if best_dir.join(STATE_FILE).exists() => {
+            read_json::<TrainState>(&best_dir.join(STATE_FILE))?.val_accuracy
+        }
+        _ => None,
+    };
+    if start_epoch >= args.epochs {
+        eprintln!(
+            "met: {} already has {start_epoch} epochs (--epochs {}); nothing to do",
+            args.out.display(),
+            args.epochs
+        );
+        return Ok(());
+    }
+    eprintln!(
+        "met: training on {} meshes ({} held out for validation), {} classes, {} parameters, \
+         epochs {}..={}, batch {} (micro {micro}), {:?} attention",
+        train_idx.len(),
+        val_idx.len(),
+        info.classes.len(),
+        count_params(&varmap),
+        start_epoch + 1,
+        args.epochs,
+        args.batch_size,
+        info.attention
+    );
+
+    let ctx = Context {
+        samples: &samples,
+        info: &info,
+        device: &device,
+        micro,
+    };
+    for epoch in start_epoch + 1..=args.epochs {
+        let t0 = Instant::now();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        rng.set_stream(epoch as u64);
+        let mut order = train_idx.clone();
+        order.shuffle(&mut rng);
+        let (train_loss, train_acc) = ctx.train_epoch(
+            &model,
+            &mut opt,
+            &order,
+            args.batch_size,
+            augment_settings.as_ref(),
+            &mut rng,
+            epoch,
+            &last_dir,
+        )?;
+        let train_secs = t0.elapsed().as_secs_f64();
+
+        let (val_loss, val_acc) = if val_idx.is_empty() {
+            (None, None)
+        } else {
+            // Validation on detached copies of the weights: no graph is recorded.
+            let tensors: HashMap<String, Tensor> =
+                checkpoint::varmap_tensors(&varmap).into_iter().collect();
+            let eval_model = MeT::new(
+                &info.model,
+                VarBuilder::from_tensors(tensors, DType::F32, &device),
+            )?;
+            let bundles: Vec<&Bundle> = val_idx.iter().map(|&i| &samples[i].bundle).collect();
+            let mut m = Metrics::new(info.classes.len());
+            let mut loss = 0.0;
+            let mut n = 0usize;
+            for out in infer(&eval_model, &bundles, micro, info.attention, &device)? {
+                let b = bundles[out.index];
+                let f = b.num_faces();
+                m.add(&MeshPrediction {
+                    labels: &b.labels[..f],
+                    predicted: &out.predicted[..f],
+                    area: &b.area[..f],
+                });
+                if let Some(l) = out.loss {
+                    loss += l;
+                    n += 1;
+                }
+            }
+            (Some(loss / n.max(1) as f64), Some(m.area_accuracy()))
+        };
+        if let Some(v) = val_loss.filter(|v| !v.is_finite()) {
+            return Err(Error::invalid(format!(
+                "validation loss became {v} at epoch {epoch}; stopping (the last good checkpoint \
+                 is kept in {})",
+                last_dir.display()
+            )));
+        }
+
+        let score = val_acc.or(Some(train_acc));
+        let improved = match (score, best) {
+            (Some(s), Some(b)) => s > b,
+            (Some(_), None) => true,
+            _ => false,
+        };
+        if improved {
+            best = score;
+        }
+        let state = TrainState {
+            epoch,
+            step: opt.step,
+            seed,
+            val_accuracy: score,
+            best_val_accuracy: best,
+            validation: validation.clone(),
+            optimizer: opt.params,
+            batch_size: args.batch_size,
+            micro_batch: micro,
+            augment: augment_settings,
+        };
+        let line = EpochMetrics {
+            epoch,
+            step: opt.step,
+            train_loss,
+            train_accuracy: train_acc,
+            val_loss,
+            val_accuracy: val_acc,
+            seconds: t0.elapsed().as_secs_f64(),
+            meshes_per_second: train_idx.len() as f64 / train_secs.max(1e-9),
+        };
+        // metrics.jsonl first: a kill before `last/` is replaced re-runs this epoch and
+        // `read_history` drops the line again.
+        history.push(line.clone());
+        write_history(&metrics_path, &history)?;
+        checkpoint::write_dir(&last_dir, |d| {
+            checkpoint::write_model_files(d, &info, &varmap)?;
+            let opt_bytes = checkpoint::tensors_to_bytes(&opt.state_tensors())?;
+            crate::atomic::write_bytes(&d.join(OPTIMIZER_FILE), &opt_bytes)?;
+            crate::atomic::write_json(&d.join(STATE_FILE), &state)
+        })?;
+        if improved {
+            checkpoint::write_dir(&best_dir, |d| {
+                checkpoint::write_model_files(d, &info, &varmap)?;
+                crate::atomic::write_json(&d.join(STATE_FILE), &state)
+            })?;
+        }
+        eprintln!(
+            "epoch {epoch}/{}: train loss {:.4} acc {:.2}% | val loss {} acc {} | {:.1} s, {:.2} meshes/s{}",
+            args.epochs,
+            line.train_loss,
+            100.0 * line.train_accuracy,
+            val_loss.map_or("-".into(), |v| format!("{v:.4}")),
+            val_acc.map_or("-".into(), |v| format!("{:.2}%", 100.0 * v)),
+            line.seconds,
+            line.meshes_per_second,
+            if improved { " (best)" } else { "" }
+        );
+    }
+    Ok(())
+}
+
+/// What an epoch needs besides the model and the optimiser.
+struct Context<'a> {
+    samples: &'a [Sample],
+    info: &'a ModelInfo,
+    device: &'a Device,
+    micro: usize,
+}
+
+impl Context<'_> {
+    /// One pass over `order`; returns (mean loss per mesh, area-weighted train accuracy).
+    #[allow(clippy::too_many_arguments)]
+    fn train_epoch(
+        &self,
+        model: &MeT,
+        opt: &mut AdamW,
+        order: &[usize],
+        batch_size: usize,
+        augment_settings: Option<&AugmentSettings>,
+        rng: &mut rand_chacha::ChaCha8Rng,
+        epoch: usize,
+        last_dir: &Path,
+    ) -> Result<(f64, f64)> {
+        let steps = order.len().div_ceil(batch_size) as u64;
+        let bar = progress_bar(steps, epoch);
+        let plain = !std::io::stderr().is_terminal();
+        let t0 = Instant::now();
+        let mut metrics = Metrics::new(self.info.classes.len());
+        let (mut loss_sum, mut loss_meshes, mut seen) = (0f64, 0usize, 0usize);
+        for (step, batch) in order.chunks(batch_size).enumerate() {
+            let labelled = batch
+                .iter()
+                .filter(|&&i| has_labels(&self.samples[i].bundle))
+                .count();
+            if labelled == 0 {
+                continue;
+            }
+            let mut acc = GradAccumulator::new(opt.vars().len());
+            for micro in batch.chunks(self.micro) {
+                let mut bundles: Vec<Bundle> = micro
+                    .iter()
+                    .map(|&i| self.samples[i].bundle.clone())
+                    .collect();
+                if let Some(s) = augment_settings {
+                    for b in &mut bundles {
+                        augment(b, s, rng);
+                    }
+                }
+                let refs: Vec<&Bundle> = bundles.iter().collect();
+                let input = Batch::from_bundles(&refs, self.device)?;
+                let targets = data::targets(&refs, self.device)?;
+                let logits = model.forward(&input, self.info.attention, true)?;
+                let loss = data::weighted_cross_entropy(&logits, &targets)?.sum_all()?;
+                let value = loss.to_scalar::<f32>()? as f64;
+                if !value.is_finite() {
+                    return Err(Error::invalid(format!(
+                        "loss became {value} at epoch {epoch}, step {} ({}); stopping (the last \
+                         good checkpoint is kept in {})",
+                        opt.step + 1,
+                        micro
+                            .iter()
+                            .map(|&i| self.samples[i].path.display().to_string())
+                            .collect::<Vec<_>>()
+                            .join(", "),
+                        last_dir.display()
+                    )));
+                }
+                let grads = (loss / labelled as f64)?.backward()?;
+                acc.add(opt.vars(), &grads)?;
+                drop(grads);
+                loss_sum += value;
+                loss_meshes += targets.meshes;
+                for (row, b) in data::argmax_rows(&logits)?.iter().zip(&refs) {
+                    let f = b.num_faces();
+                    metrics.add(&MeshPrediction {
+                        labels: &b.labels[..f],
+                        predicted: &row[..f],
+                        area: &b.area[..f],
+                    });
+                }
+            }
+            let norm = grad_norm(&acc.grads)?;
+            if !norm.is_finite() {
+                return Err(Error::invalid(format!(
+                    "gradient norm became {norm} at epoch {epoch}, step {}; stopping (the last \
+                     good checkpoint is kept in {})",
+                    opt.step + 1,
+                    last_dir.display()
+                )));
+            }
+            opt.apply(&acc.grads)?;
+            seen += batch.len();
+            let rate = seen as f64 / t0.elapsed().as_secs_f64().max(1e-9);
+            let mean = loss_sum / loss_meshes.max(1) as f64;
+            bar.set_message(format!("loss {mean:.4} · {rate:.2} meshes/s"));
+            bar.inc(1);
+            if plain {
+                eprintln!(
+                    "epoch {epoch} step {}/{steps}: loss {mean:.4}, {rate:.2} meshes/s",
+                    step + 1
+                );
+            }
+        }
+        bar.finish_and_clear();
+        Ok((
+            loss_sum / loss_meshes.max(1) as f64,
+            metrics.area_accuracy(),
+        ))
+    }
+}
+
+fn progress_bar(steps: u64, epoch: usize) -> indicatif::ProgressBar {
+    if !std::io::stderr().is_terminal() {
+        return indicatif::ProgressBar::hidden();
+    }
+    let bar = indicatif::ProgressBar::new(steps);
+    if let Ok(style) = indicatif::ProgressStyle::with_template(
+        "{prefix} [{bar:30}] {pos}/{len} steps {msg} ({elapsed}, eta {eta})",
+    ) {
+        bar.set_style(style.progress_chars("=> "));
+    }
+    bar.set_prefix(format!("epoch {epoch}"));
+    bar
+}
+
+/// Euclidean norm of all gradients together.
+fn grad_norm(grads: &[Option<Tensor>]) -> Result<f64> {
+    let mut sq = 0f64;
+    for g in grads.iter().flatten() {
+        sq += g
+            .sqr()?
+            .sum_all()?
+            .to_dtype(DType::F64)?
+            .to_scalar::<f64>()?;
+    }
+    Ok(sq.sqrt())
+}
+
+fn has_labels(b: &Bundle) -> bool {
+    b.labels[..b.num_faces().min(b.n)].iter().any(|&l| l >= 0)
+}
+
+fn count_params(varmap: &VarMap) -> usize {
+    varmap.all_vars().iter().map(|v| v.elem_count()).sum()
+}
+
+/// The model config: --preset, overlaid with the fields of --config.
+fn model_config(args: &TrainArgs, in_dim: usize, num_classes: usize) -> Result<Config> {
+    let base = args.preset.unwrap_or_default().config(in_dim, num_classes);
+    let Some(path) = &args.config else {
+        return Ok(base);
+    };
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let bad = |msg: String| Error::input(path, msg);
+    let given: serde_json::Value =
+        serde_json::from_str(&text).map_err(|e| bad(format!("not valid JSON: {e}")))?;
+    // A model directory's config.json is accepted too: its model config is under "model".
+    let given = match given.get("model") {
+        Some(m) if m.is_object() && given.get("format").is_some() => m.clone(),
+        _ => given,
+    };
+    let serde_json::Value::Object(given) = given else {
+        return Err(bad("must hold a JSON object of model config fields".into()));
+    };
+    let mut merged = serde_json::to_value(&base).map_err(|e| bad(e.to_string()))?;
+    let fields = merged
+        .as_object_mut()
+        .ok_or_else(|| bad("model config is not an object".into()))?;
+    for (k, v) in given {
+        if !fields.contains_key(&k) {
+            let known: Vec<&str> = fields.keys().map(|s| s.as_str()).collect();
+            return Err(bad(format!(
+                "unknown model config field `{k}` (fields: {})",
+                known.join(", ")
+            )));
+        }
+        fields.insert(k, v);
+    }
+    serde_json::from_value(merged).map_err(|e| bad(format!("bad model config: {e}")))
+}
+
+fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    serde_json::from_str(&text).map_err(|e| Error::input(path, format!("not valid: {e}")))
+}
+
+/// Lines of `metrics.jsonl` up to and including `epoch` (later ones belong to an epoch whose
+/// checkpoint was never written).
+fn read_history(path: &Path, epoch: usize) -> Result<Vec<EpochMetrics>> {
+    if epoch == 0 || !path.exists() {
+        return Ok(Vec::new());
+    }
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let mut out = Vec::new();
+    for (i, line) in text
+        .lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty())
+    {
+        let m: EpochMetrics = serde_json::from_str(line)
+            .map_err(|e| Error::input(path, format!("line {}: {e}", i + 1)))?;
+        if m.epoch <= epoch {
+            out.push(m);
+        }
+    }
+    Ok(out)
+}
+
+fn write_history(path: &Path, history: &[EpochMetrics]) -> Result<()> {
+    let mut text = String::new();
+    for m in history {
+        text.push_str(&serde_json::to_string(m).map_err(|e| Error::input(path, e))?);
+        text.push('\n');
+    }
+    crate::atomic::write_bytes(path, text.as_bytes())
+}
+
+/// One mesh's output of [`infer`].
+pub struct Inferred {
+    /// Index into the bundles given.
+    pub index: usize,
+    /// predicted: [N] argmax class per row (padding rows included)
+    pub predicted: Vec<u32>,
+    /// Area-weighted cross-entropy; `None` for a mesh without labels.
+    pub loss: Option<f64>,
+}
+
+/// Run `model` in eval mode over `bundles`, `micro` meshes per forward pass.
+pub fn infer(
+    model: &MeT,
+    bundles: &[&Bundle],
+    micro: usize,
+    attention: Attention,
+    device: &Device,
+) -> Result<Vec<Inferred>> {
+    let mut out = Vec::with_capacity(bundles.len());
+    for (c, chunk) in bundles.chunks(micro.max(1)).enumerate() {
+        let input = Batch::from_bundles(chunk, device)?;
+        let logits = model.forward(&input, attention, false)?.detach();
+        let targets = data::targets(chunk, device)?;
+        let losses = data::weighted_cross_entropy(&logits, &targets)?.to_vec1::<f32>()?;
+        let rows = data::argmax_rows(&logits)?;
+        for (j, predicted) in rows.into_iter().enumerate() {
+            out.push(Inferred {
+                index: c * micro.max(1) + j,
+                predicted,
+                loss: has_labels(chunk[j]).then_some(losses[j] as f64),
+            });
+        }
+    }
+    Ok(out)
+}

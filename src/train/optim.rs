@@ -1,0 +1,210 @@
+//! AdamW (Loshchilov & Hutter) with decoupled weight decay, written here rather than taken
+//! from `candle_nn::AdamW` because `--resume` must save and restore the moment estimates and
+//! candle's optimiser keeps them private.
+
+use crate::error::{Error, Result};
+use candle_core::{Tensor, Var};
+use candle_nn::VarMap;
+use std::collections::HashMap;
+use std::path::Path;
+
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct AdamWParams {
+    pub lr: f64,
+    pub beta1: f64,
+    pub beta2: f64,
+    pub eps: f64,
+    pub weight_decay: f64,
+}
+
+impl Default for AdamWParams {
+    fn default() -> Self {
+        Self {
+            lr: 5e-5,
+            beta1: 0.9,
+            beta2: 0.999,
+            eps: 1e-8,
+            weight_decay: 0.01,
+        }
+    }
+}
+
+/// AdamW over every variable of a `VarMap`, in key order.
+pub struct AdamW {
+    names: Vec<String>,
+    vars: Vec<Var>,
+    /// First and second moment estimates, one per variable.
+    m: Vec<Tensor>,
+    v: Vec<Tensor>,
+    /// Updates applied so far (for bias correction).
+    pub step: u64,
+    pub params: AdamWParams,
+}
+
+impl AdamW {
+    pub fn new(varmap: &VarMap, params: AdamWParams) -> Result<Self> {
+        let data = varmap.data().lock().unwrap_or_else(|e| e.into_inner());
+        let mut named: Vec<(String, Var)> =
+            data.iter().map(|(k, v)| (k.clone(), v.clone())).collect();
+        drop(data);
+        named.sort_by(|a, b| a.0.cmp(&b.0));
+        let mut m = Vec::with_capacity(named.len());
+        for (_, var) in &named {
+            m.push(var.as_tensor().zeros_like()?.detach());
+        }
+        let (names, vars) = named.into_iter().unzip();
+        Ok(Self {
+            names,
+            vars,
+            v: m.clone(),
+            m,
+            step: 0,
+            params,
+        })
+    }
+
+    /// The variables, in the order `apply` expects their gradients.
+    pub fn vars(&self) -> &[Var] {
+        &self.vars
+    }
+
+    /// One update. `grads[i]` is the gradient of `vars()[i]`; a variable without one (`None`)
+    /// is left untouched, as PyTorch skips parameters whose `.grad` is None.
+    pub fn apply(&mut self, grads: &[Option<Tensor>]) -> Result<()> {
+        let p = self.params;
+        self.step += 1;
+        let t = self.step as i32;
+        let (c1, c2) = (1.0 - p.beta1.powi(t), 1.0 - p.beta2.powi(t));
+        for (i, g) in grads.iter().enumerate() {
+            let Some(g) = g else { continue };
+            let var = &self.vars[i];
+            let g = g.detach();
+            let m = ((&self.m[i] * p.beta1)? + (&g * (1.0 - p.beta1))?)?.detach();
+            let v = ((&self.v[i] * p.beta2)? + (g.sqr()? * (1.0 - p.beta2))?)?.detach();
+            let m_hat = (&m / c1)?;
+            let v_hat = (&v / c2)?;
+            let update = (m_hat / (v_hat.sqrt()? + p.eps)?)?;
+            let theta = var.as_tensor().detach();
+            let next = ((theta * (1.0 - p.lr * p.weight_decay))? - (update * p.lr)?)?;
+            var.set(&next)?;
+            self.m[i] = m;
+            self.v[i] = v;
+        }
+        Ok(())
+    }
+
+    /// Moments as named tensors (`m.<key>`, `v.<key>`) for `optimizer.safetensors`.
+    pub fn state_tensors(&self) -> Vec<(String, Tensor)> {
+        let mut out = Vec::with_capacity(2 * self.names.len());
+        for (i, name) in self.names.iter().enumerate() {
+            out.push((format!("m.{name}"), self.m[i].clone()));
+            out.push((format!("v.{name}"), self.v[i].clone()));
+        }
+        out
+    }
+
+    /// Restore moments saved by `state_tensors`; `path` names the file in errors.
+    pub fn load_state(
+        &mut self,
+        tensors: &HashMap<String, Tensor>,
+        step: u64,
+        path: &Path,
+    ) -> Result<()> {
+        for (i, name) in self.names.iter().enumerate() {
+            for (slot, prefix) in [(&mut self.m[i], "m"), (&mut self.v[i], "v")] {
+                let key = format!("{prefix}.{name}");
+                let t = tensors
+                    .get(&key)
+                    .ok_or_else(|| Error::input(path, format!("tensor `{key}` missing")))?;
+                if t.dims() != self.vars[i].dims() {
+                    return Err(Error::input(
+                        path,
+                        format!("tensor `{key}` has shape {:?}", t.dims()),
+                    ));
+                }
+                *slot = t.to_device(self.vars[i].device())?.detach();
+            }
+        }
+        self.step = step;
+        Ok(())
+    }
+}
+
+/// Sums the gradients of several backward passes (gradient accumulation over micro-batches).
+pub struct GradAccumulator {
+    pub grads: Vec<Option<Tensor>>,
+}
+
+impl GradAccumulator {
+    pub fn new(n: usize) -> Self {
+        Self {
+            grads: vec![None; n],
+        }
+    }
+
+    pub fn add(&mut self, vars: &[Var], store: &candle_core::backprop::GradStore) -> Result<()> {
+        for (slot, var) in self.grads.iter_mut().zip(vars) {
+            if let Some(g) = store.get(var.as_tensor()) {
+                let g = g.detach();
+                *slot = Some(match slot.take() {
+                    Some(acc) => (acc + g)?.detach(),
+                    None => g,
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use candle_core::{DType, Device};
+
+    /// One step against a hand computation: with bias correction the first update is
+    /// lr * sign(g) (plus decoupled decay).
+    #[test]
+    fn first_step_matches_hand_computation() {
+        let vm = VarMap::new();
+        let dev = Device::Cpu;
+        let w = vm
+            .get((2,), "w", candle_nn::Init::Const(1.0), DType::F32, &dev)
+            .unwrap();
+        let params = AdamWParams {
+            lr: 0.1,
+            weight_decay: 0.5,
+            ..Default::default()
+        };
+        let mut opt = AdamW::new(&vm, params).unwrap();
+        let g = Tensor::new(&[2f32, -3.], &dev).unwrap();
+        opt.apply(&[Some(g)]).unwrap();
+        let got = w.to_vec1::<f32>().unwrap();
+        let decay = 1.0 - 0.1 * 0.5;
+        assert!((got[0] - (decay - 0.1)).abs() < 1e-5, "{got:?}");
+        assert!((got[1] - (decay + 0.1)).abs() < 1e-5, "{got:?}");
+        assert_eq!(opt.step, 1);
+    }
+
+    #[test]
+    fn state_round_trip() {
+        let vm = VarMap::new();
+        let dev = Device::Cpu;
+        vm.get((3,), "a", candle_nn::Init::Const(1.0), DType::F32, &dev)
+            .unwrap();
+        let mut opt = AdamW::new(&vm, AdamWParams::default()).unwrap();
+        opt.apply(&[Some(Tensor::new(&[1f32, 2., 3.], &dev).unwrap())])
+            .unwrap();
+        let saved: HashMap<String, Tensor> = opt.state_tensors().into_iter().collect();
+        let mut fresh = AdamW::new(&vm, AdamWParams::default()).unwrap();
+        fresh.load_state(&saved, opt.step, Path::new("x")).unwrap();
+        assert_eq!(fresh.step, 1);
+        assert_eq!(
+            fresh.m[0].to_vec1::<f32>().unwrap(),
+            opt.m[0].to_vec1::<f32>().unwrap()
+        );
+        let mut missing = saved.clone();
+        missing.remove("v.a");
+        let e = fresh.load_state(&missing, 1, Path::new("opt.safetensors"));
+        assert!(e.unwrap_err().to_string().contains("v.a"));
+    }
+}
