@@ -141,7 +141,7 @@ fn train_resume_nan_and_eval() {
         .chain(["--resume"])
         .collect();
     let o = met(&resume5);
-    assert_stopped_with(&o, &["loss became", "epoch 5", "last good checkpoint"]);
+    assert_stopped_with(&o, &["became", "at epoch 5", "last good checkpoint"]);
     assert_eq!(
         std::fs::read(run.join("last/model.safetensors")).unwrap(),
         before

@@ -79,8 +79,8 @@ pub struct TrainArgs {
     /// AdamW decoupled weight decay.
     #[arg(long, default_value_t = 0.01)]
     pub weight_decay: f64,
-    /// Seed of the validation split, the shuffling and the augmentation [default: 0; with
-    /// --resume: the run's]. Weight init and dropout use candle's RNG, which is not seeded.
+    /// Seed of the weight init, the validation split, the shuffling, the augmentation and
+    /// dropout [default: 0; with --resume: the run's].
     #[arg(long)]
     pub seed: Option<u64>,
     /// Where to compute.
@@ -228,7 +228,11 @@ pub fn run(args: &TrainArgs) -> Result<()> {
             opt.load_state(&checkpoint::read_tensors(&o, &device)?, st.step, &o)?;
             st.seed
         }
-        None => args.seed.unwrap_or(0),
+        None => {
+            let seed = args.seed.unwrap_or(0);
+            crate::model::seeded_init(&varmap, seed)?;
+            seed
+        }
     };
 
     // Validation hold-out: 6% of the training split, by seed.
@@ -292,6 +296,8 @@ pub fn run(args: &TrainArgs) -> Result<()> {
         rng.set_stream(epoch as u64);
         let mut order = train_idx.clone();
         order.shuffle(&mut rng);
+        // Dropout masks of each epoch follow from (seed, epoch), so a resumed run repeats them.
+        model.set_dropout_seed(rand::Rng::random(&mut rng))?;
         let (train_loss, train_acc) = ctx.train_epoch(
             &model,
             &mut opt,
@@ -486,7 +492,7 @@ impl Context<'_> {
             let norm = grad_norm(&acc.grads)?;
             if !norm.is_finite() {
                 return Err(Error::invalid(format!(
-                    "gradient norm became {norm} at epoch {epoch}, step {}; stopping (the last \
+                    "gradient norm became {norm} (loss finite) at epoch {epoch}, step {}; stopping (the last \
                      good checkpoint is kept in {})",
                     opt.step + 1,
                     last_dir.display()
