@@ -85,7 +85,12 @@ pub fn transfer_labels(
             *votes[s as usize].entry(l).or_default() += areas[f];
         }
     }
-    let input_locator = FaceLocator::new(input);
+    // Only faces nobody voted for need the reverse search; most meshes have none.
+    let input_locator = if votes.iter().any(HashMap::is_empty) {
+        FaceLocator::new(input)
+    } else {
+        None
+    };
     let centroids = simplified.face_centroids();
     votes
         .iter()
