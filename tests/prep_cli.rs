@@ -352,3 +352,44 @@ fn prepare_file_maps_every_input_face() {
     let nf = pm.bundle.meta.num_faces as u32;
     assert!(nf <= 2412 && pm.input_to_face.iter().all(|&x| x < nf));
 }
+
+fn copy_dir(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for e in std::fs::read_dir(from).unwrap() {
+        let p = e.unwrap().path();
+        let dest = to.join(p.file_name().unwrap());
+        if p.is_dir() {
+            copy_dir(&p, &dest);
+        } else {
+            std::fs::copy(&p, &dest).unwrap();
+        }
+    }
+}
+
+#[test]
+fn changed_mesh_or_labels_are_prepared_again() {
+    let dir = tempfile::tempdir().unwrap();
+    let root = dir.path().join("vases");
+    copy_dir(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/vases_mini"),
+        &root,
+    );
+    let out = dir.path().join("out");
+    let o = met(&["prep", s(&root), "-o", s(&out)]);
+    assert!(
+        o.status.success() && text(&o).contains("6 prepared"),
+        "{}",
+        text(&o)
+    );
+    let later = std::time::SystemTime::now() + std::time::Duration::from_secs(60);
+    for p in [root.join("train/0002.obj"), root.join("seg/0014.eseg")] {
+        let f = std::fs::File::options().write(true).open(&p).unwrap();
+        f.set_modified(later).unwrap();
+    }
+    let o = met(&["prep", s(&root), "-o", s(&out)]);
+    let t = text(&o);
+    assert!(
+        o.status.success() && t.contains("2 prepared, 4 up to date"),
+        "{t}"
+    );
+}
