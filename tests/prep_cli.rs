@@ -393,3 +393,38 @@ fn changed_mesh_or_labels_are_prepared_again() {
         "{t}"
     );
 }
+
+#[test]
+fn meshcnn_bad_or_missing_labels_fail_alone() {
+    let dir = tempfile::tempdir().unwrap();
+    let root = dir.path().join("vases");
+    copy_dir(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/vases_mini"),
+        &root,
+    );
+    let eseg = root.join("seg/0001.eseg");
+    let lines: Vec<String> = std::fs::read_to_string(&eseg)
+        .unwrap()
+        .lines()
+        .take(1499)
+        .map(String::from)
+        .collect();
+    std::fs::write(&eseg, lines.join("\n")).unwrap();
+    std::fs::remove_file(root.join("seg/0002.eseg")).unwrap();
+    let out = dir.path().join("out");
+    let o = met(&["prep", s(&root), "-o", s(&out)]);
+    let t = text(&o);
+    assert!(!o.status.success(), "{t}");
+    assert!(
+        t.contains("0001.eseg: 1499 edge labels, but the mesh train/0001.obj has 1500 edges"),
+        "{t}"
+    );
+    assert!(t.contains("0002.obj: no label file"), "{t}");
+    let m = Manifest::load(&out.join("manifest.json")).unwrap();
+    assert_eq!(m.failed.len(), 2);
+    assert_eq!(
+        m.splits["train"],
+        ["train/0003.safetensors", "train/0004.safetensors"]
+    );
+    assert_eq!(m.splits["test"].len(), 2);
+}
