@@ -169,8 +169,9 @@ impl Dataset {
         } else {
             let mut ids = BTreeSet::new();
             for item in &items {
-                if let Some(p) = &item.labels {
-                    ids.extend(read_ints(p)?);
+                // An unreadable label file fails its own mesh later, not the whole data set.
+                if let Some(Ok(l)) = item.labels.as_deref().map(read_ints) {
+                    ids.extend(l);
                 }
             }
             ids.into_iter().collect()
@@ -195,8 +196,8 @@ impl Dataset {
         for mesh in files(&set.join("shapes"), |p| has_ext(p, "off"))? {
             let stem = file_stem(&mesh);
             let seg = set.join("gt").join(format!("{stem}.seg"));
-            if seg.is_file() {
-                max_id = max_id.max(read_ints(&seg)?.into_iter().max().unwrap_or(0));
+            if let Ok(l) = read_ints(&seg) {
+                max_id = max_id.max(l.into_iter().max().unwrap_or(0));
             }
             items.push(Item {
                 labels: seg.is_file().then_some(seg),
@@ -230,8 +231,8 @@ impl Dataset {
                     .iter()
                     .map(|e| dir.join(format!("{stem}.{e}")))
                     .find(|p| p.is_file());
-                if let Some(p) = &labels {
-                    max_label = max_label.max(read_generic(p)?.into_iter().max().unwrap_or(-1));
+                if let Some(Ok(l)) = labels.as_deref().map(read_generic) {
+                    max_label = max_label.max(l.into_iter().max().unwrap_or(-1));
                 }
                 items.push(Item {
                     labels,

@@ -411,6 +411,7 @@ fn meshcnn_bad_or_missing_labels_fail_alone() {
         .collect();
     std::fs::write(&eseg, lines.join("\n")).unwrap();
     std::fs::remove_file(root.join("seg/0002.eseg")).unwrap();
+    std::fs::write(root.join("seg/0003.eseg"), "1\nx\n").unwrap();
     let out = dir.path().join("out");
     let o = met(&["prep", s(&root), "-o", s(&out)]);
     let t = text(&o);
@@ -420,11 +421,12 @@ fn meshcnn_bad_or_missing_labels_fail_alone() {
         "{t}"
     );
     assert!(t.contains("0002.obj: no label file"), "{t}");
-    let m = Manifest::load(&out.join("manifest.json")).unwrap();
-    assert_eq!(m.failed.len(), 2);
-    assert_eq!(
-        m.splits["train"],
-        ["train/0003.safetensors", "train/0004.safetensors"]
+    assert!(
+        t.contains("0003.eseg: line 2: `x` is not an integer label"),
+        "{t}"
     );
+    let m = Manifest::load(&out.join("manifest.json")).unwrap();
+    assert_eq!(m.failed.len(), 3);
+    assert_eq!(m.splits["train"], ["train/0004.safetensors"]);
     assert_eq!(m.splits["test"].len(), 2);
 }
