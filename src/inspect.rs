@@ -117,3 +117,22 @@ fn fmt_hist(h: &BTreeMap<usize, usize>) -> String {
         .collect::<Vec<_>>()
         .join(" ")
 }
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn describes_the_strip_bundle() {
+        let s = super::describe(&crate::bundle::tests::strip_bundle());
+        for want in [
+            "2 faces, 4 vertices (padded to N = 4)",
+            "features   F32  [4, 14]",
+            "neighbors  I64  [4, 3]",
+            "K = 3; degree histogram 1:2",
+            "clusters    2 (faces per cluster: min 1, mean 1.0, max 1)",
+            "    0:     1 faces   50.0%",
+            "    1:     1 faces   50.0%",
+        ] {
+            assert!(s.contains(want), "missing `{want}` in\n{s}");
+        }
+    }
+}
