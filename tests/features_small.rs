@@ -263,7 +263,7 @@ fn isolated_face_beside_a_large_grid_uses_the_sparse_path() {
     let graph = features::dual_graph::DualGraph::new(&m.faces, m.vertices.len()).unwrap();
     let lap = features::laplacian::Laplacian::new(&graph);
     let s = features::eigen::smallest_nontrivial(&lap, 16).unwrap();
-    assert_eq!(s.solver, features::eigen::Solver::Sparse);
+    assert_eq!(s.solver, features::eigen::Solver::Sparse { block: 1 });
     for (a, b) in s.values.iter().zip(&f.eigenvalues) {
         assert_eq!(a, b);
     }
@@ -307,4 +307,90 @@ fn cluster_count_rounds_half_to_even_and_clamps() {
     assert_eq!(features::cluster_count(3, 1, 1, 8.0), 1);
     assert_eq!(features::cluster_count(6, 2, 2, 8.0), 2);
     assert_eq!(features::cluster_count(800, 10, 1, 8.0), 10);
+}
+
+/// A torus grid: every face looks alike, so the Laplacian has many exactly repeated
+/// eigenvalues (multiplicity 2 and 4). Single-vector Lanczos cannot see the second copy of an
+/// eigenvalue; the inertia count must catch that and the block solver must agree with dense.
+#[test]
+fn repeated_eigenvalues_of_a_torus_match_the_dense_solver() {
+    let (nu, nv) = (24u32, 14u32);
+    let mut v = Vec::new();
+    for j in 0..nv {
+        for i in 0..nu {
+            let (a, b) = (
+                i as f64 / nu as f64 * std::f64::consts::TAU,
+                j as f64 / nv as f64 * std::f64::consts::TAU,
+            );
+            v.push([
+                (2.0 + b.cos()) * a.cos(),
+                (2.0 + b.cos()) * a.sin(),
+                b.sin(),
+            ]);
+        }
+    }
+    let id = |i: u32, j: u32| (j % nv) * nu + (i % nu);
+    let mut faces = Vec::new();
+    for j in 0..nv {
+        for i in 0..nu {
+            faces.push([id(i, j), id(i + 1, j), id(i + 1, j + 1)]);
+            faces.push([id(i, j), id(i + 1, j + 1), id(i, j + 1)]);
+        }
+    }
+    let m = mesh(&v, &faces);
+    let graph = features::dual_graph::DualGraph::new(&m.faces, m.vertices.len()).unwrap();
+    let lap = features::laplacian::Laplacian::new(&graph);
+    let dense = features::eigen::dense_smallest_nontrivial(&lap, 16).unwrap();
+    // the premise: repeated eigenvalues among the 16
+    let repeated = dense
+        .values
+        .windows(2)
+        .filter(|w| (w[1] - w[0]).abs() < 1e-9)
+        .count();
+    assert!(
+        repeated >= 4,
+        "torus spectrum not degenerate: {:?}",
+        dense.values
+    );
+    let sparse = features::eigen::smallest_nontrivial(&lap, 16).unwrap();
+    assert!(
+        matches!(sparse.solver, features::eigen::Solver::Sparse { .. }),
+        "{:?}",
+        sparse.solver
+    );
+    for (a, b) in sparse.values.iter().zip(&dense.values) {
+        assert!((a - b).abs() < 1e-9, "sparse {a} vs dense {b}");
+    }
+    // the inertia count the solver relies on agrees with the dense spectrum
+    let all = features::eigen::dense_smallest_nontrivial(&lap, faces.len()).unwrap();
+    let op = features::lanczos::ShiftInvert::new(&lap, -1e-3).unwrap();
+    for tau in [0.01, 0.05, 0.2, 0.9, 1.3] {
+        let want = 1 + all.values.iter().filter(|&&l| l < tau).count();
+        assert_eq!(op.count_below(tau), Some(want), "eigenvalues below {tau}");
+    }
+    // and the block-4 path (taken when blocks of 1 miss a copy) finds the same values
+    let mut op = op;
+    let mut seed = 1u64;
+    let mut rnd = || {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (seed >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+    };
+    let vecs = features::lanczos::largest(&mut op, 16, 4, &mut rnd).unwrap();
+    let mut lx = vec![0.0; faces.len()];
+    let mut got: Vec<f64> = vecs
+        .iter()
+        .map(|x| {
+            lap.apply(x, &mut lx);
+            x.iter().zip(&lx).map(|(a, b)| a * b).sum()
+        })
+        .collect();
+    got.sort_by(f64::total_cmp);
+    for (a, b) in got.iter().zip(&dense.values) {
+        assert!((a - b).abs() < 1e-9, "block 4: {a} vs dense {b}");
+    }
+    let f = check(&m, &FeatureSettings::default());
+    assert_eq!(f.num_clusters, 42);
+    eprintln!("torus solver: {:?}", sparse.solver);
 }

@@ -208,7 +208,7 @@ fn every_reference_mesh_matches() {
         let graph = features::dual_graph::DualGraph::new(&mesh.faces, mesh.vertices.len()).unwrap();
         let lap = features::laplacian::Laplacian::new(&graph);
         let spectrum = features::eigen::smallest_nontrivial(&lap, e).unwrap();
-        if spectrum.solver != features::eigen::Solver::Sparse {
+        if !matches!(spectrum.solver, features::eigen::Solver::Sparse { .. }) {
             fail("eigenpairs came from the dense fallback, not the sparse solver".into());
         }
 

@@ -74,6 +74,12 @@ impl<'g> Laplacian<'g> {
 
     /// Removes the null-space component of x in place (x -= sum_c u_c (u_c . x)). x: [F]
     pub fn project_out_null(&self, x: &mut [f64], dots: &mut Vec<f64>) {
+        if self.graph.num_components == 1 {
+            // the common case, without the per-face component lookups
+            let d: f64 = self.null.iter().zip(x.iter()).map(|(u, v)| u * v).sum();
+            x.iter_mut().zip(&self.null).for_each(|(v, u)| *v -= d * u);
+            return;
+        }
         dots.clear();
         dots.resize(self.graph.num_components, 0.0);
         for (i, &xi) in x.iter().enumerate() {

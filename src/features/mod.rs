@@ -7,6 +7,7 @@
 
 pub mod dual_graph;
 pub mod eigen;
+pub mod lanczos;
 pub mod laplacian;
 pub mod standardise;
 pub mod ward;

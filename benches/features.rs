@@ -1,0 +1,139 @@
+//! Per-mesh feature time on one thread: eigen solve (dual graph + Laplacian + sparse
+//! shift-invert eigenpairs), Ward clustering, and the whole `features::compute`, on real meshes
+//! of ~1000, 1500 and 2560 faces. Run: `cargo bench --bench features`.
+//!
+//! Python baseline for the same job (scipy `eigsh` shift-invert + scikit-learn Ward), measured
+//! on this project's machine, one core: median 47 ms (1000 faces), 71 ms (1500 faces).
+
+use met::features::{self, dual_graph::DualGraph, eigen, laplacian::Laplacian, FeatureSettings};
+use met::mesh::Mesh;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// 'v'/'f' lines of an OBJ, or the vertex/face blocks of an OFF (triangles), so the benchmark
+/// does not depend on the loader's cleaning (MeshCNN and COSEG files are already clean).
+fn read_mesh(path: &Path) -> Mesh {
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let mut mesh = Mesh::default();
+    if path.extension().is_some_and(|e| e == "off") {
+        let mut tokens = text.split_whitespace().skip(1);
+        let mut next = || tokens.next().unwrap();
+        let (nv, nf): (usize, usize) = (next().parse().unwrap(), next().parse().unwrap());
+        next();
+        for _ in 0..nv {
+            mesh.vertices
+                .push([0, 1, 2].map(|_| next().parse().unwrap()));
+        }
+        for _ in 0..nf {
+            assert_eq!(next(), "3", "{}: non-triangle face", path.display());
+            mesh.faces.push([0, 1, 2].map(|_| next().parse().unwrap()));
+        }
+    } else {
+        for line in text.lines() {
+            let mut it = line.split_whitespace();
+            match it.next() {
+                Some("v") => mesh
+                    .vertices
+                    .push([0, 1, 2].map(|_| it.next().unwrap().parse().unwrap())),
+                Some("f") => mesh.faces.push([0, 1, 2].map(|_| {
+                    let s = it.next().unwrap().split('/').next().unwrap();
+                    s.parse::<u32>().unwrap() - 1
+                })),
+                _ => {}
+            }
+        }
+    }
+    mesh
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+/// Median over `reps` runs of f, in milliseconds.
+fn time<T>(reps: usize, mut f: impl FnMut() -> T) -> f64 {
+    let mut ms = Vec::with_capacity(reps);
+    for _ in 0..reps {
+        let t = Instant::now();
+        std::hint::black_box(f());
+        ms.push(t.elapsed().as_secs_f64() * 1e3);
+    }
+    median(ms)
+}
+
+fn main() {
+    let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data");
+    assert!(data.is_dir(), "data not found at {}", data.display());
+    let groups: [(&str, Vec<PathBuf>); 3] = [
+        (
+            "1000 faces (coseg_chairs, coseg_vases)",
+            [
+                "coseg_chairs/train/0001.obj",
+                "coseg_chairs/train/0002.obj",
+                "coseg_chairs/train/0003.obj",
+                "coseg_vases/train/0001.obj",
+                "coseg_vases/train/0002.obj",
+                "coseg_vases/train/0003.obj",
+            ]
+            .iter()
+            .map(|p| data.join(p))
+            .collect(),
+        ),
+        (
+            "1500 faces (coseg_aliens, human_seg)",
+            [
+                "coseg_aliens/train/1.obj",
+                "coseg_aliens/train/100.obj",
+                "coseg_aliens/train/128.obj",
+                "human_seg/train/faust__tr_reg_000.obj",
+                "human_seg/train/scape__mesh000.obj",
+            ]
+            .iter()
+            .map(|p| data.join(p))
+            .collect(),
+        ),
+        (
+            "2560 faces (coseg_original_sample chair 1, full resolution)",
+            vec![data.join("coseg_original_sample/chairs/shapes/1.off")],
+        ),
+    ];
+    let settings = FeatureSettings::default();
+    let reps = 50;
+    println!(
+        "features benchmark: one thread, median of {reps} runs per mesh, then median over meshes"
+    );
+    println!(
+        "{:<62} {:>6} {:>10} {:>10} {:>10}",
+        "meshes", "faces", "eigen ms", "ward ms", "total ms"
+    );
+    for (label, files) in groups {
+        let (mut eig, mut ward, mut total, mut faces) = (vec![], vec![], vec![], 0);
+        for file in &files {
+            let mesh = read_mesh(file);
+            faces = mesh.faces.len();
+            let feats = features::compute(&mesh, &settings).unwrap();
+            let width = 12 + settings.eigenvectors;
+            let rows: Vec<f64> = feats.features.iter().map(|&x| x as f64).collect();
+            eig.push(time(reps, || {
+                let graph = DualGraph::new(&mesh.faces, mesh.vertices.len()).unwrap();
+                let lap = Laplacian::new(&graph);
+                let s = eigen::smallest_nontrivial(&lap, settings.eigenvectors).unwrap();
+                assert!(matches!(s.solver, eigen::Solver::Sparse { .. }));
+                s
+            }));
+            ward.push(time(reps, || {
+                features::ward::ward_labels(&rows, width, &feats.neighbors, feats.num_clusters)
+            }));
+            total.push(time(reps, || features::compute(&mesh, &settings).unwrap()));
+        }
+        println!(
+            "{:<62} {:>6} {:>10.3} {:>10.3} {:>10.3}",
+            label,
+            faces,
+            median(eig),
+            median(ward),
+            median(total)
+        );
+    }
+}
