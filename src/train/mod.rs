@@ -19,7 +19,6 @@ use candle_nn::{VarBuilder, VarMap};
 use optim::{AdamW, AdamWParams, GradAccumulator};
 use rand::seq::SliceRandom;
 use rand::SeedableRng;
-use std::collections::HashMap;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -313,13 +312,8 @@ pub fn run(args: &TrainArgs) -> Result<()> {
         let (val_loss, val_acc) = if val_idx.is_empty() {
             (None, None)
         } else {
-            // Validation on detached copies of the weights: no graph is recorded.
-            let tensors: HashMap<String, Tensor> =
-                checkpoint::varmap_tensors(&varmap).into_iter().collect();
-            let eval_model = MeT::new(
-                &info.model,
-                VarBuilder::from_tensors(tensors, DType::F32, &device),
-            )?;
+            // Validation on detached copies of the weights (same storage): no graph is recorded.
+            let eval_model = MeT::new(&info.model, crate::model::detached(&varmap, &device))?;
             let bundles: Vec<&Bundle> = val_idx.iter().map(|&i| &samples[i].bundle).collect();
             let mut m = Metrics::new(info.classes.len());
             let mut loss = 0.0;
