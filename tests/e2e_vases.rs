@@ -82,6 +82,8 @@ fn prep_train_eval_predict_on_vases() {
     let o = met(&["prep", s(&fixture()), "-o", s(&prepared)]);
     assert!(o.status.success(), "prep: {}", stderr(&o));
 
+    augmentation_keeps_real_normals_consistent(&prepared);
+
     let cfg = dir.path().join("one_layer.json");
     std::fs::write(&cfg, r#"{"layers": 1}"#).unwrap();
     let run = dir.path().join("run");
@@ -206,4 +208,51 @@ fn prep_train_eval_predict_on_vases() {
     std::fs::write(&broken, "v 0 0 0\nf 1 2 3\n").unwrap();
     let o = met(&["predict", s(&broken), "--model", s(&run), "-o", s(&labels)]);
     assert_fails_with(&o, &["broken.obj"]);
+}
+
+/// On real prepared bundles: feature normals follow (v2 - v1) x (v3 - v1) before and after
+/// augmentation, stay unit, and every eigenvector column keeps or flips its sign as a whole.
+fn augmentation_keeps_real_normals_consistent(prepared: &Path) {
+    use rand::SeedableRng;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+    let path = prepared.join("train/0001.safetensors");
+    let orig = met::bundle::Bundle::load(&path).unwrap();
+    let d = orig.feature_dim();
+    let check = |b: &met::bundle::Bundle| {
+        for r in b.features.chunks_exact(d).take(b.num_faces()) {
+            let u = [0, 1, 2].map(|k| r[3 + k] - r[k]);
+            let w = [0, 1, 2].map(|k| r[6 + k] - r[k]);
+            let c = [
+                u[1] * w[2] - u[2] * w[1],
+                u[2] * w[0] - u[0] * w[2],
+                u[0] * w[1] - u[1] * w[0],
+            ];
+            let len = (c[0] * c[0] + c[1] * c[1] + c[2] * c[2]).sqrt();
+            let n = &r[9..12];
+            let nl = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
+            assert!((nl - 1.0).abs() < 1e-3, "normal length {nl}");
+            if len > 1e-6 {
+                let cos = (0..3).map(|k| n[k] * c[k] / len).sum::<f32>();
+                assert!(cos > 0.999, "normal off the face by cos {cos}");
+            }
+        }
+    };
+    check(&orig);
+    let mut b = orig.clone();
+    met::augment::augment(&mut b, &met::augment::AugmentSettings::default(), &mut rng);
+    check(&b);
+    for e in 12..d {
+        let col = |x: &met::bundle::Bundle| -> Vec<f32> {
+            x.features
+                .chunks_exact(d)
+                .take(x.num_faces())
+                .map(|r| r[e])
+                .collect()
+        };
+        let (a, z) = (col(&orig), col(&b));
+        assert!(
+            a == z || a.iter().zip(&z).all(|(p, q)| *p == -*q),
+            "eigenvector column {e} not kept or flipped as a whole"
+        );
+    }
 }
