@@ -63,8 +63,26 @@ fn missing_or_empty_prepared_data() {
     ]);
     assert_fails_with(&o, &["manifest.json", "not a valid met manifest"]);
 
-    // A bundle listed in the manifest that is not there / not a bundle.
+    // Meshes without a single labelled face.
     let data = synthetic_data(dir.path(), 2, 1);
+    for i in 0..2 {
+        let p = data.join(format!("train/train{i:03}.safetensors"));
+        let mut b = met::bundle::Bundle::load(&p).unwrap();
+        b.labels.iter_mut().for_each(|l| *l = -1);
+        b.save(&p).unwrap();
+    }
+    let o = met(&[
+        "train",
+        "--data",
+        s(&data),
+        "--out",
+        s(&out),
+        "--epochs",
+        "1",
+    ]);
+    assert_fails_with(&o, &["manifest.json", "no labelled faces"]);
+
+    // A bundle listed in the manifest that is not a bundle.
     std::fs::write(data.join("train/train001.safetensors"), "junk").unwrap();
     let o = met(&[
         "train",

@@ -164,6 +164,12 @@ pub fn run(args: &TrainArgs) -> Result<()> {
     let device = args.device.device()?;
     let data = PreparedData::open(&args.data)?;
     let samples = data.load_split(&args.split)?;
+    if !samples.iter().any(|s| has_labels(&s.bundle)) {
+        return Err(Error::input(
+            data.manifest_path(),
+            format!("split `{}` has no labelled faces to train on", args.split),
+        ));
+    }
     let last_dir = args.out.join("last");
     let best_dir = args.out.join("best");
     checkpoint::recover(&last_dir)?;
