@@ -53,6 +53,16 @@ impl MultiHeadAttention {
         self.v.forward(x)
     }
 
+    /// The key projection (CT's compact form folds it into the queries).
+    pub fn key_proj(&self) -> &Linear {
+        &self.k
+    }
+
+    /// The value projection (CT's compact form applies it after the weighted sum).
+    pub fn value_proj(&self) -> &Linear {
+        &self.v
+    }
+
     /// Output projection: [.., d] -> [.., d]
     pub fn output(&self, x: &Tensor) -> Result<Tensor> {
         self.o.forward(x)

@@ -241,14 +241,15 @@ pub(crate) struct CompactIndex {
     pub faces: usize,
     /// 1 for real faces: [B, F, 1]
     pub face_valid: Tensor,
-    /// SA_t keys of each face (self first): [B * F * (K + 1)] u32 into [B * F]
-    pub sa_t_index: Tensor,
-    /// 0 or NEG_INF per key slot: [B * F, K + 1, 1]
+    /// SA_t keys of each face, one tensor per key slot (slot 0 = self, then the neighbours):
+    /// K + 1 times [B * F] u32 into [B * F]
+    pub sa_t_index: Vec<Tensor>,
+    /// 0 or NEG_INF per key slot: [B * F, 1, K + 1]
     pub sa_t_bias: Tensor,
     /// CT keys of each cluster token (its faces; S = the batch's largest cluster):
     /// [B * M * S] u32 into [B * F]
     pub ct_index: Tensor,
-    /// [B * M, S, 1]
+    /// 0 or NEG_INF per slot: [B * M, 1, S]
     pub ct_bias: Tensor,
     /// Cluster token of each face: [B * F] u32 into [B * M]
     pub face_cluster: Tensor,
@@ -283,7 +284,9 @@ impl CompactIndex {
             for i in 0..f {
                 let row = m * f + i;
                 // Self first; padding faces attend to themselves only.
-                sa_t_index[row * lt..(row + 1) * lt].fill(row as u32);
+                for slot in 0..lt {
+                    sa_t_index[slot * b * f + row] = row as u32;
+                }
                 sa_t_bias[row * lt] = 0.0;
                 face_cluster[row] = (m * mc) as u32;
                 if i >= s.faces[m] {
@@ -291,7 +294,7 @@ impl CompactIndex {
                 }
                 face_valid[row] = 1.0;
                 for (slot, j) in s.neighbours_of(m, i).into_iter().enumerate() {
-                    sa_t_index[row * lt + 1 + slot] = (m * f + j) as u32;
+                    sa_t_index[(1 + slot) * b * f + row] = (m * f + j) as u32;
                     sa_t_bias[row * lt + 1 + slot] = 0.0;
                 }
                 face_cluster[row] = (m * mc + s.cluster_of(m, i)) as u32;
@@ -319,10 +322,13 @@ impl CompactIndex {
         Ok(Self {
             faces: f,
             face_valid: Tensor::from_vec(face_valid, (b, f, 1), device)?,
-            sa_t_index: u(sa_t_index)?,
-            sa_t_bias: Tensor::from_vec(sa_t_bias, (b * f, lt, 1), device)?,
+            sa_t_index: sa_t_index
+                .chunks(b * f)
+                .map(|c| Tensor::new(c, device))
+                .collect::<Result<Vec<_>>>()?,
+            sa_t_bias: Tensor::from_vec(sa_t_bias, (b * f, 1, lt), device)?,
             ct_index: u(ct_index)?,
-            ct_bias: Tensor::from_vec(ct_bias, (b * mc, sz, 1), device)?,
+            ct_bias: Tensor::from_vec(ct_bias, (b * mc, 1, sz), device)?,
             face_cluster: u(face_cluster)?,
             cluster_ids: Tensor::from_vec(cluster_ids, (b, mc), device)?,
             sa_p_bias: Tensor::from_vec(sa_p_bias, (b, 1, 1, mc), device)?,

@@ -26,67 +26,97 @@ use super::batch::CompactIndex;
 use super::layers::split_heads;
 use candle_core::{Result, Tensor, D};
 
-/// Attention of R queries over L gathered keys each.
-/// q: [R, H, dh] (scaled), k, v: [S, H * dh] source tokens, index: [R * L] u32 into S,
-/// bias: [R, L, 1] (0 or NEG_INF) -> [R, H * dh]
-pub fn gathered_attention(
-    q: &Tensor,
-    k: &Tensor,
-    v: &Tensor,
-    index: &Tensor,
-    bias: &Tensor,
-) -> Result<Tensor> {
-    let (r, h, dh) = q.dims3()?;
-    let l = bias.dim(1)?;
-    let kg = k.index_select(index, 0)?.reshape((r, l, h, dh))?;
-    let vg = v.index_select(index, 0)?.reshape((r, l, h, dh))?;
-    let scores = kg.broadcast_mul(&q.unsqueeze(1)?)?.sum(D::Minus1)?; // [R, L, H]
-    let p = candle_nn::ops::softmax(&scores.broadcast_add(bias)?, 1)?;
-    let y = vg.broadcast_mul(&p.unsqueeze(D::Minus1)?)?.sum(1)?; // [R, H, dh]
-    y.reshape((r, h * dh))
-}
-
-/// SA_t on the neighbour structure. x: [B, F, d_t] (normalised) -> [B, F, d_t]
+/// SA_t on the neighbour structure: each face attends to its K + 1 key slots.
+/// x: [B, F, d_t] (normalised) -> [B, F, d_t]
+///
+/// Written slot by slot (K + 1 gathers of [B F, d_t]) so that every op is contiguous and every
+/// reduction runs over the last dimension, the fast paths of candle's CPU backend; a batched
+/// matmul here would be B F H products of 1 x dh by dh x (K + 1).
 pub(crate) fn face_attention(
     mha: &MultiHeadAttention,
     x: &Tensor,
     idx: &CompactIndex,
 ) -> Result<Tensor> {
     let (b, f, d) = x.dims3()?;
+    let h = mha.heads();
     let x = x.reshape((b * f, d))?;
-    let q = split_heads(&mha.queries(&x)?, mha.heads())?;
-    let y = gathered_attention(
-        &q,
-        &mha.keys(&x)?,
-        &mha.values(&x)?,
-        &idx.sa_t_index,
-        &idx.sa_t_bias,
-    )?;
-    mha.output(&y)?.reshape((b, f, ()))
+    let q = split_heads(&mha.queries(&x)?, h)?; // [R, H, dh]
+    let k = mha.keys(&x)?;
+    let v = mha.values(&x)?;
+    let scores = idx
+        .sa_t_index
+        .iter()
+        .map(|slot| {
+            let k = split_heads(&k.index_select(slot, 0)?, h)?;
+            (&q * k)?.sum_keepdim(D::Minus1) // [R, H, 1]
+        })
+        .collect::<Result<Vec<_>>>()?;
+    let scores = Tensor::cat(&scores, 2)?.broadcast_add(&idx.sa_t_bias)?; // [R, H, K + 1]
+    let p = candle_nn::ops::softmax(&scores, D::Minus1)?;
+    let mut y: Option<Tensor> = None;
+    for (l, slot) in idx.sa_t_index.iter().enumerate() {
+        let v = split_heads(&v.index_select(slot, 0)?, h)?; // [R, H, dh]
+        let term = v.broadcast_mul(&p.narrow(2, l, 1)?.contiguous()?)?;
+        y = Some(match y {
+            Some(y) => (y + term)?,
+            None => term,
+        });
+    }
+    let y = y.ok_or_else(|| candle_core::Error::Msg("no key slots".into()))?;
+    mha.output(&y.reshape((b * f, d))?)?.reshape((b, f, d))
 }
 
 /// CT per cluster: each cluster token attends to the faces of its cluster.
 /// p: [B, M, d_p] (normalised), e: [B, F, d_t] -> [B, M, d_p]
+///
+/// The key and value projections (d_t -> d_p) are folded into the queries and the weighted
+/// sum, per head h: q_h . (W_k^h e + b_k^h) = (W_k^h^T q_h) . e + q_h . b_k^h, and
+/// sum_f a_f (W_v^h e_f + b_v^h) = W_v^h (sum_f a_f e_f) + b_v^h (the weights sum to 1). So no
+/// face is ever projected to d_p: O(M H d_t (d_p / H + S)) instead of O(F d_t d_p).
 pub(crate) fn cluster_attention(
     mha: &MultiHeadAttention,
     p: &Tensor,
     e: &Tensor,
     idx: &CompactIndex,
 ) -> Result<Tensor> {
-    let (b, m, d) = p.dims3()?;
+    let (b, m, dp) = p.dims3()?;
     let (_, f, dt) = e.dims3()?;
-    let q = split_heads(&mha.queries(&p.reshape((b * m, d))?)?, mha.heads())?;
-    let e = e.reshape((b * f, dt))?;
-    let y = gathered_attention(
-        &q,
-        &mha.keys(&e)?,
-        &mha.values(&e)?,
-        &idx.ct_index,
-        &idx.ct_bias,
-    )?;
-    mha.output(&y)?.reshape((b, m, ()))
+    let (h, bm) = (mha.heads(), b * m);
+    let dh = dp / h;
+    // [H, BM, dh]
+    let q = mha
+        .queries(&p.reshape((bm, dp))?)?
+        .reshape((bm, h, dh))?
+        .transpose(0, 1)?
+        .contiguous()?;
+    let (wk, bk) = (mha.key_proj().weight(), mha.key_proj().bias());
+    let qk = q.matmul(&wk.reshape((h, dh, dt))?)?; // [H, BM, d_t]
+    let qk = qk.transpose(0, 1)?.contiguous()?; // [BM, H, d_t]
+                                                // The key-bias term is the same for every key of a query (softmax ignores it; kept so
+                                                // the graph matches the dense path).
+    let qb = q
+        .broadcast_mul(&bk.reshape((h, 1, dh))?)?
+        .sum_keepdim(D::Minus1)? // [H, BM, 1]
+        .transpose(0, 1)?; // [BM, H, 1]
+    let s = idx.ct_bias.dim(2)?;
+    let eg = e
+        .reshape((b * f, dt))?
+        .index_select(&idx.ct_index, 0)?
+        .reshape((bm, s, dt))?; // faces of each cluster
+    let scores = qk
+        .matmul(&eg.t()?)?
+        .broadcast_add(&qb)?
+        .broadcast_add(&idx.ct_bias)?; // [BM, H, S]
+    let a = candle_nn::ops::softmax(&scores, D::Minus1)?;
+    let u = a.matmul(&eg)?.transpose(0, 1)?.contiguous()?; // [H, BM, d_t]
+    let (wv, bv) = (mha.value_proj().weight(), mha.value_proj().bias());
+    let y = u
+        .matmul(&wv.reshape((h, dh, dt))?.transpose(1, 2)?)? // [H, BM, dh]
+        .transpose(0, 1)?
+        .reshape((bm, dp))?
+        .broadcast_add(bv)?;
+    mha.output(&y)?.reshape((b, m, dp))
 }
-
 /// Cbar P as a gather: the cluster token of every face. x: [B, M, d] -> [B, F, d]
 pub(crate) fn gather_to_faces(x: &Tensor, idx: &CompactIndex) -> Result<Tensor> {
     let (b, m, d) = x.dims3()?;

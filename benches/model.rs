@@ -1,0 +1,257 @@
+//! MeT speed and memory: both attention paths at both presets, forward and train step
+//! (forward + backward + AdamW), on real meshes from ../shared/reference padded to N = 2412
+//! (the prep default), plus one dense masked attention at d = 512 (issue 3's yardstick).
+//!
+//! `cargo bench --bench model` (release). Every case runs in a child process of this binary so
+//! that its peak memory (VmHWM of /proc/self/status) is its own. Environment:
+//! `MET_BENCH_CASES=paper-dense-train,...` to run a subset; `MET_BENCH_REPS` (default 3) timed
+//! repetitions after one warm-up (dense paper cases run once, no warm-up: they take minutes).
+//! FLOP figures are matrix-product FLOPs per mesh counted from the shapes (elementwise work
+//! such as masking and softmax is not counted); a train step is counted as 3x forward.
+
+#[path = "../tests/model_data/mod.rs"]
+mod model_data;
+
+use candle_core::{DType, Device, Tensor};
+use candle_nn::{Optimizer, VarBuilder, VarMap};
+use met::bundle::Bundle;
+use met::model::{Attention, Config, MultiHeadAttention};
+use model_data::*;
+use std::process::Command;
+use std::time::Instant;
+
+const N: usize = 2412;
+
+fn peak_rss_mib() -> f64 {
+    let status = std::fs::read_to_string("/proc/self/status").unwrap_or_default();
+    status
+        .lines()
+        .find(|l| l.starts_with("VmHWM:"))
+        .and_then(|l| l.split_whitespace().nth(1))
+        .and_then(|kb| kb.parse::<f64>().ok())
+        .map_or(f64::NAN, |kb| kb / 1024.0)
+}
+
+/// The benchmark batch: a chair (1000 faces, 62 clusters) and a human (1500 faces, 94 clusters).
+fn meshes() -> Vec<Bundle> {
+    vec![
+        reference_bundle(CHAIRS, N - 1000),
+        reference_bundle(HUMAN, N - 1500),
+    ]
+}
+
+/// Matrix-product FLOPs of one forward pass of one mesh.
+fn flops(cfg: &Config, attention: Attention, x: &Bundle) -> f64 {
+    let (dt, dp, c, din) = (
+        cfg.d_t as f64,
+        cfg.d_p as f64,
+        cfg.num_classes as f64,
+        cfg.in_dim as f64,
+    );
+    let f = x.meta.num_faces as f64;
+    let mut sizes = std::collections::HashMap::new();
+    for &cl in &x.cluster[..x.meta.num_faces] {
+        *sizes.entry(cl).or_insert(0usize) += 1;
+    }
+    let m = sizes.len() as f64;
+    let s = *sizes.values().max().unwrap_or(&1) as f64;
+    let k1 = x.k as f64 + 1.0;
+    let (layers, cluster_layers) = (cfg.layers as f64, cfg.layers.saturating_sub(1) as f64);
+    match attention {
+        Attention::Dense => {
+            let n = x.n as f64;
+            let t_layer = 2.0 * n * n * dp + 2.0 * n * dp * dt   // TC: Cbar P, FF_tc
+                + 8.0 * n * dt * dt + 4.0 * n * n * dt              // SA_t
+                + 2.0 * n * dt * dt; // R_t
+            let p_layer = 4.0 * n * dp * dp + 4.0 * n * dt * dp + 4.0 * n * n * dp // CT
+                + 8.0 * n * dp * dp + 4.0 * n * n * dp               // SA_p
+                + 2.0 * n * dp * dp; // R_p
+            2.0 * n * din * dt
+                + layers * t_layer
+                + cluster_layers * p_layer
+                + 2.0 * n * dt * dt
+                + 2.0 * n * dt * c
+        }
+        Attention::Compact => {
+            let t_layer = 2.0 * m * dp * dt                       // TC on cluster tokens
+                + 8.0 * f * dt * dt + 4.0 * f * k1 * dt             // SA_t over K + 1 keys
+                + 2.0 * f * dt * dt; // R_t
+            let p_layer = 4.0 * m * dp * dp + 4.0 * f * dt * dp + 4.0 * m * s * dp // CT
+                + 8.0 * m * dp * dp + 4.0 * m * m * dp               // SA_p on M tokens
+                + 2.0 * m * dp * dp; // R_p
+            2.0 * f * din * dt
+                + layers * t_layer
+                + cluster_layers * p_layer
+                + 2.0 * f * dt * dt
+                + 2.0 * f * dt * c
+        }
+    }
+}
+
+/// One case in this (child) process; prints one tab-separated result line.
+fn run_case(preset: &str, attention: Attention, train: bool, reps: usize, warmup: bool) {
+    let meshes = meshes();
+    let bundles: Vec<&Bundle> = meshes.iter().collect();
+    let cfg = config(preset, &bundles, 4);
+    let (varmap, model) = seeded_model(&cfg, 1);
+    let batch = batch(&bundles);
+    let mut opt = candle_nn::AdamW::new(varmap.all_vars(), candle_nn::ParamsAdamW::default())
+        .expect("optimiser");
+    let eval_vb = met::model::detached(&varmap, &Device::Cpu);
+    let eval_model = met::model::MeT::new(&cfg, eval_vb).expect("model");
+    let step = |opt: &mut candle_nn::AdamW| {
+        if train {
+            let logits = model.forward(&batch, attention, true).expect("forward");
+            opt.backward_step(&loss(&logits, &bundles).expect("loss"))
+                .expect("backward");
+        } else {
+            let logits = eval_model
+                .forward(&batch, attention, false)
+                .expect("forward");
+            assert!(all_finite(&logits));
+        }
+    };
+    if warmup {
+        step(&mut opt);
+    }
+    let t = Instant::now();
+    for _ in 0..reps {
+        step(&mut opt);
+    }
+    let secs = t.elapsed().as_secs_f64() / reps as f64;
+    let per_mesh: f64 = bundles
+        .iter()
+        .map(|x| flops(&cfg, attention, x))
+        .sum::<f64>()
+        / bundles.len() as f64
+        * if train { 3.0 } else { 1.0 };
+    println!(
+        "RESULT\t{preset}\t{attention:?}\t{}\t{:.3}\t{:.3}\t{:.1}\t{:.1}\t{:.1}",
+        if train { "train" } else { "forward" },
+        secs / bundles.len() as f64,
+        bundles.len() as f64 / secs,
+        peak_rss_mib(),
+        per_mesh / 1e9,
+        per_mesh * bundles.len() as f64 / secs / 1e9,
+    );
+}
+
+/// One dense masked MHA over 2412 tokens at d = 512, 8 heads (mask: A + I of the human mesh).
+fn run_attention_yardstick(reps: usize) {
+    let human = reference_bundle(HUMAN, N - 1500);
+    let mut bias = vec![met::model::NEG_INF; N * N];
+    for i in 0..N {
+        bias[i * N + i] = 0.0;
+        if i < 1500 {
+            for &j in &human.neighbors[i * human.k..(i + 1) * human.k] {
+                if j >= 0 {
+                    bias[i * N + j as usize] = 0.0;
+                }
+            }
+        }
+    }
+    let dev = Device::Cpu;
+    let bias = Tensor::from_vec(bias, (1, 1, N, N), &dev).unwrap();
+    let varmap = VarMap::new();
+    let mha = MultiHeadAttention::new(
+        512,
+        512,
+        512,
+        8,
+        VarBuilder::from_varmap(&varmap, DType::F32, &dev),
+    )
+    .unwrap();
+    met::model::seeded_init(&varmap, 3).unwrap();
+    let x = candle_core::Var::from_tensor(
+        &Tensor::from_vec(
+            (0..N * 512)
+                .map(|i| ((i * 7919 % 1000) as f32 / 500.0) - 1.0)
+                .collect(),
+            (1, N, 512),
+            &dev,
+        )
+        .unwrap(),
+    )
+    .unwrap();
+    for bwd in [false, true] {
+        let t = Instant::now();
+        for _ in 0..reps {
+            let y = mha.dense(x.as_tensor(), x.as_tensor(), &bias).unwrap();
+            if bwd {
+                y.sum_all().unwrap().backward().unwrap();
+            } else {
+                y.sum_all().unwrap().to_scalar::<f32>().unwrap();
+            }
+        }
+        let secs = t.elapsed().as_secs_f64() / reps as f64;
+        let flops = 2.0 * 4.0 * N as f64 * 512.0 * 512.0 + 4.0 * (N * N) as f64 * 512.0;
+        println!(
+            "ATTN\t{}\t{secs:.3}\t{:.1}\t{:.1}",
+            if bwd { "fwd+bwd" } else { "forward" },
+            peak_rss_mib(),
+            flops * if bwd { 3.0 } else { 1.0 } / 1e9
+        );
+    }
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let reps: usize = std::env::var("MET_BENCH_REPS")
+        .ok()
+        .and_then(|r| r.parse().ok())
+        .unwrap_or(3);
+    if let Some(i) = args.iter().position(|a| a == "--case") {
+        let name = &args[i + 1];
+        if name == "attention" {
+            return run_attention_yardstick(reps);
+        }
+        let parts: Vec<&str> = name.split('-').collect();
+        let attention = if parts[1] == "dense" {
+            Attention::Dense
+        } else {
+            Attention::Compact
+        };
+        let slow = parts[0] == "paper" && attention == Attention::Dense;
+        let reps = if slow { 1 } else { reps };
+        return run_case(parts[0], attention, parts[2] == "train", reps, !slow);
+    }
+    let all: Vec<String> = ["small", "paper"]
+        .iter()
+        .flat_map(|p| {
+            ["compact", "dense"].iter().flat_map(move |a| {
+                ["forward", "train"]
+                    .iter()
+                    .map(move |m| format!("{p}-{a}-{m}"))
+            })
+        })
+        .chain(["attention".to_string()])
+        .collect();
+    let wanted: Vec<String> = match std::env::var("MET_BENCH_CASES") {
+        Ok(list) => list.split(',').map(str::to_string).collect(),
+        Err(_) => all,
+    };
+    let exe = std::env::current_exe().expect("bench executable");
+    println!(
+        "batch: {CHAIRS} (1000 faces) + {HUMAN} (1500 faces), N = {N}; {} threads",
+        std::thread::available_parallelism().map_or(0, |n| n.get())
+    );
+    println!("preset\tpath\tmode\ts/mesh\tmeshes/s\tpeak MiB\tGFLOP/mesh\tGFLOP/s");
+    for case in wanted {
+        let out = Command::new(&exe)
+            .args(["--case", &case])
+            .output()
+            .expect("child");
+        let text = String::from_utf8_lossy(&out.stdout);
+        if !out.status.success() {
+            println!("{case}: failed: {}", String::from_utf8_lossy(&out.stderr));
+            continue;
+        }
+        for line in text.lines() {
+            if let Some(rest) = line.strip_prefix("RESULT\t") {
+                println!("{rest}");
+            } else if let Some(rest) = line.strip_prefix("ATTN\t") {
+                println!("dense MHA N={N} d=512 h=8\t{rest}  (s, peak MiB, GFLOP)");
+            }
+        }
+    }
+}
