@@ -7,7 +7,8 @@ use crate::checkpoint::{self, DeviceArg};
 use crate::data::PreparedData;
 use crate::error::{Error, Result};
 use crate::metrics::{self, MeshPrediction, Metrics, Summary};
-use crate::model::Attention;
+use crate::model::{Attention, Batch, MeT};
+use candle_core::Device;
 use std::path::PathBuf;
 
 /// Arguments of `met eval`.
@@ -78,8 +79,7 @@ pub fn evaluate(args: &EvalArgs) -> Result<EvalReport> {
     let attention = args.attention.unwrap_or(info.attention);
     let bundles: Vec<&Bundle> = samples.iter().map(|s| &s.bundle).collect();
     let t0 = std::time::Instant::now();
-    let outputs =
-        crate::train::infer(&loaded.model, &bundles, args.batch_size, attention, &device)?;
+    let outputs = infer(&loaded.model, &bundles, args.batch_size, attention, &device)?;
     let secs = t0.elapsed().as_secs_f64();
 
     let mut all = Metrics::new(info.classes.len());
@@ -212,4 +212,40 @@ pub fn table(r: &EvalReport) -> String {
         let _ = writeln!(t);
     }
     t
+}
+
+/// One mesh's output of [`infer`].
+pub struct Inferred {
+    /// Index into the bundles given.
+    pub index: usize,
+    /// predicted: [N] argmax class per row (padding rows included)
+    pub predicted: Vec<u32>,
+    /// Area-weighted cross-entropy; `None` for a mesh without labels.
+    pub loss: Option<f64>,
+}
+
+/// Run `model` in eval mode over `bundles`, `micro` meshes per forward pass.
+pub fn infer(
+    model: &MeT,
+    bundles: &[&Bundle],
+    micro: usize,
+    attention: Attention,
+    device: &Device,
+) -> Result<Vec<Inferred>> {
+    let mut out = Vec::with_capacity(bundles.len());
+    for (c, chunk) in bundles.chunks(micro.max(1)).enumerate() {
+        let input = Batch::from_bundles(chunk, device)?;
+        let logits = model.forward(&input, attention, false)?.detach();
+        let targets = crate::data::targets(chunk, device)?;
+        let losses = crate::data::weighted_cross_entropy(&logits, &targets)?.to_vec1::<f32>()?;
+        let rows = crate::data::argmax_rows(&logits)?;
+        for (j, predicted) in rows.into_iter().enumerate() {
+            out.push(Inferred {
+                index: c * micro.max(1) + j,
+                predicted,
+                loss: crate::train::has_labels(chunk[j]).then_some(losses[j] as f64),
+            });
+        }
+    }
+    Ok(out)
 }

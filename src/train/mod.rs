@@ -6,6 +6,9 @@
 //! so a killed run keeps the previous complete one, and `--resume` continues from `last/`.
 
 pub mod optim;
+mod state;
+
+pub use state::{EpochMetrics, TrainState};
 
 use crate::augment::{augment, AugmentSettings};
 use crate::bundle::Bundle;
@@ -19,6 +22,7 @@ use candle_nn::{VarBuilder, VarMap};
 use optim::{AdamW, AdamWParams, GradAccumulator};
 use rand::seq::SliceRandom;
 use rand::SeedableRng;
+use state::{read_history, read_json, write_history};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -97,41 +101,6 @@ pub struct TrainArgs {
     /// Train on the meshes as prepared (no rotation, scaling, translation, sign flips).
     #[arg(long)]
     pub no_augment: bool,
-}
-
-/// `last/state.json` (and `best/state.json`).
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct TrainState {
-    /// Epochs completed.
-    pub epoch: usize,
-    /// Optimiser steps taken.
-    pub step: u64,
-    pub seed: u64,
-    /// Validation accuracy of this checkpoint's epoch (train accuracy without validation set).
-    pub val_accuracy: Option<f64>,
-    /// Best validation accuracy of the run so far (the one in `best/`).
-    pub best_val_accuracy: Option<f64>,
-    /// Sources of the meshes held out for validation.
-    pub validation: Vec<String>,
-    pub optimizer: AdamWParams,
-    pub batch_size: usize,
-    pub micro_batch: usize,
-    pub augment: Option<AugmentSettings>,
-}
-
-/// One line of `metrics.jsonl`.
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct EpochMetrics {
-    pub epoch: usize,
-    pub step: u64,
-    pub train_loss: f64,
-    pub train_accuracy: f64,
-    pub val_loss: Option<f64>,
-    pub val_accuracy: Option<f64>,
-    /// Wall time of the epoch, validation and checkpoints included.
-    pub seconds: f64,
-    /// Training meshes per second (forward + backward + update, validation excluded).
-    pub meshes_per_second: f64,
 }
 
 const DEFAULT_MICRO_BATCH: usize = 2;
@@ -324,7 +293,7 @@ pub fn run(args: &TrainArgs) -> Result<()> {
             let mut m = Metrics::new(info.classes.len());
             let mut loss = 0.0;
             let mut n = 0usize;
-            for out in infer(&eval_model, &bundles, micro, info.attention, &device)? {
+            for out in crate::eval::infer(&eval_model, &bundles, micro, info.attention, &device)? {
                 let b = bundles[out.index];
                 let f = b.num_faces();
                 m.add(&MeshPrediction {
@@ -546,7 +515,7 @@ fn grad_norm(grads: &[Option<Tensor>]) -> Result<f64> {
     Ok(sq.sqrt())
 }
 
-fn has_labels(b: &Bundle) -> bool {
+pub(crate) fn has_labels(b: &Bundle) -> bool {
     b.labels[..b.num_faces().min(b.n)].iter().any(|&l| l >= 0)
 }
 
@@ -587,76 +556,4 @@ fn model_config(args: &TrainArgs, in_dim: usize, num_classes: usize) -> Result<C
         fields.insert(k, v);
     }
     serde_json::from_value(merged).map_err(|e| bad(format!("bad model config: {e}")))
-}
-
-fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T> {
-    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-    serde_json::from_str(&text).map_err(|e| Error::input(path, format!("not valid: {e}")))
-}
-
-/// Lines of `metrics.jsonl` up to and including `epoch` (later ones belong to an epoch whose
-/// checkpoint was never written).
-fn read_history(path: &Path, epoch: usize) -> Result<Vec<EpochMetrics>> {
-    if epoch == 0 || !path.exists() {
-        return Ok(Vec::new());
-    }
-    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-    let mut out = Vec::new();
-    for (i, line) in text
-        .lines()
-        .enumerate()
-        .filter(|(_, l)| !l.trim().is_empty())
-    {
-        let m: EpochMetrics = serde_json::from_str(line)
-            .map_err(|e| Error::input(path, format!("line {}: {e}", i + 1)))?;
-        if m.epoch <= epoch {
-            out.push(m);
-        }
-    }
-    Ok(out)
-}
-
-fn write_history(path: &Path, history: &[EpochMetrics]) -> Result<()> {
-    let mut text = String::new();
-    for m in history {
-        text.push_str(&serde_json::to_string(m).map_err(|e| Error::input(path, e))?);
-        text.push('\n');
-    }
-    crate::atomic::write_bytes(path, text.as_bytes())
-}
-
-/// One mesh's output of [`infer`].
-pub struct Inferred {
-    /// Index into the bundles given.
-    pub index: usize,
-    /// predicted: [N] argmax class per row (padding rows included)
-    pub predicted: Vec<u32>,
-    /// Area-weighted cross-entropy; `None` for a mesh without labels.
-    pub loss: Option<f64>,
-}
-
-/// Run `model` in eval mode over `bundles`, `micro` meshes per forward pass.
-pub fn infer(
-    model: &MeT,
-    bundles: &[&Bundle],
-    micro: usize,
-    attention: Attention,
-    device: &Device,
-) -> Result<Vec<Inferred>> {
-    let mut out = Vec::with_capacity(bundles.len());
-    for (c, chunk) in bundles.chunks(micro.max(1)).enumerate() {
-        let input = Batch::from_bundles(chunk, device)?;
-        let logits = model.forward(&input, attention, false)?.detach();
-        let targets = data::targets(chunk, device)?;
-        let losses = data::weighted_cross_entropy(&logits, &targets)?.to_vec1::<f32>()?;
-        let rows = data::argmax_rows(&logits)?;
-        for (j, predicted) in rows.into_iter().enumerate() {
-            out.push(Inferred {
-                index: c * micro.max(1) + j,
-                predicted,
-                loss: has_labels(chunk[j]).then_some(losses[j] as f64),
-            });
-        }
-    }
-    Ok(out)
 }

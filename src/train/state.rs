@@ -1,0 +1,78 @@
+//! What a run folder records besides the weights: `state.json` of a checkpoint and the lines of
+//! `metrics.jsonl`.
+
+use super::optim::AdamWParams;
+use crate::augment::AugmentSettings;
+use crate::error::{Error, Result};
+use std::path::Path;
+
+/// `last/state.json` (and `best/state.json`).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct TrainState {
+    /// Epochs completed.
+    pub epoch: usize,
+    /// Optimiser steps taken.
+    pub step: u64,
+    pub seed: u64,
+    /// Validation accuracy of this checkpoint's epoch (train accuracy without validation set).
+    pub val_accuracy: Option<f64>,
+    /// Best validation accuracy of the run so far (the one in `best/`).
+    pub best_val_accuracy: Option<f64>,
+    /// Sources of the meshes held out for validation.
+    pub validation: Vec<String>,
+    pub optimizer: AdamWParams,
+    pub batch_size: usize,
+    pub micro_batch: usize,
+    pub augment: Option<AugmentSettings>,
+}
+
+/// One line of `metrics.jsonl`.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct EpochMetrics {
+    pub epoch: usize,
+    pub step: u64,
+    pub train_loss: f64,
+    pub train_accuracy: f64,
+    pub val_loss: Option<f64>,
+    pub val_accuracy: Option<f64>,
+    /// Wall time of the epoch, validation and checkpoints included.
+    pub seconds: f64,
+    /// Training meshes per second (forward + backward + update, validation excluded).
+    pub meshes_per_second: f64,
+}
+
+pub(crate) fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    serde_json::from_str(&text).map_err(|e| Error::input(path, format!("not valid: {e}")))
+}
+
+/// Lines of `metrics.jsonl` up to and including `epoch` (later ones belong to an epoch whose
+/// checkpoint was never written).
+pub(crate) fn read_history(path: &Path, epoch: usize) -> Result<Vec<EpochMetrics>> {
+    if epoch == 0 || !path.exists() {
+        return Ok(Vec::new());
+    }
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let mut out = Vec::new();
+    for (i, line) in text
+        .lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty())
+    {
+        let m: EpochMetrics = serde_json::from_str(line)
+            .map_err(|e| Error::input(path, format!("line {}: {e}", i + 1)))?;
+        if m.epoch <= epoch {
+            out.push(m);
+        }
+    }
+    Ok(out)
+}
+
+pub(crate) fn write_history(path: &Path, history: &[EpochMetrics]) -> Result<()> {
+    let mut text = String::new();
+    for m in history {
+        text.push_str(&serde_json::to_string(m).map_err(|e| Error::input(path, e))?);
+        text.push('\n');
+    }
+    crate::atomic::write_bytes(path, text.as_bytes())
+}
