@@ -32,8 +32,12 @@ fn peak_rss_mib() -> f64 {
         .map_or(f64::NAN, |kb| kb / 1024.0)
 }
 
-/// The benchmark batch: a chair (1000 faces, 62 clusters) and a human (1500 faces, 94 clusters).
-fn meshes() -> Vec<Bundle> {
+/// The benchmark batch: a chair (1000 faces, 62 clusters) and a human (1500 faces, 94
+/// clusters); only the human for `one` (dense at the paper preset: two meshes do not fit 24 GiB).
+fn meshes(one: bool) -> Vec<Bundle> {
+    if one {
+        return vec![reference_bundle(HUMAN, N - 1500)];
+    }
     vec![
         reference_bundle(CHAIRS, N - 1000),
         reference_bundle(HUMAN, N - 1500),
@@ -73,10 +77,13 @@ fn flops(cfg: &Config, attention: Attention, x: &Bundle) -> f64 {
                 + 2.0 * n * dt * c
         }
         Attention::Compact => {
+            let h = cfg.heads as f64;
             let t_layer = 2.0 * m * dp * dt                       // TC on cluster tokens
                 + 8.0 * f * dt * dt + 4.0 * f * k1 * dt             // SA_t over K + 1 keys
                 + 2.0 * f * dt * dt; // R_t
-            let p_layer = 4.0 * m * dp * dp + 4.0 * f * dt * dp + 4.0 * m * s * dp // CT
+                                     // CT: q and o on M tokens, W_k folded into q and W_v after the sum (d_t wide),
+                                     // scores and sum over S slots per head.
+            let p_layer = 4.0 * m * dp * dp + 4.0 * m * dp * dt + 4.0 * m * h * s * dt
                 + 8.0 * m * dp * dp + 4.0 * m * m * dp               // SA_p on M tokens
                 + 2.0 * m * dp * dp; // R_p
             2.0 * f * din * dt
@@ -90,7 +97,7 @@ fn flops(cfg: &Config, attention: Attention, x: &Bundle) -> f64 {
 
 /// One case in this (child) process; prints one tab-separated result line.
 fn run_case(preset: &str, attention: Attention, train: bool, reps: usize, warmup: bool) {
-    let meshes = meshes();
+    let meshes = meshes(preset == "paper" && attention == Attention::Dense);
     let bundles: Vec<&Bundle> = meshes.iter().collect();
     let cfg = config(preset, &bundles, 4);
     let (varmap, model) = seeded_model(&cfg, 1);
@@ -126,8 +133,9 @@ fn run_case(preset: &str, attention: Attention, train: bool, reps: usize, warmup
         / bundles.len() as f64
         * if train { 3.0 } else { 1.0 };
     println!(
-        "RESULT\t{preset}\t{attention:?}\t{}\t{:.3}\t{:.3}\t{:.1}\t{:.1}\t{:.1}",
+        "RESULT\t{preset}\t{attention:?}\t{}\t{}\t{:.3}\t{:.3}\t{:.1}\t{:.1}\t{:.1}",
         if train { "train" } else { "forward" },
+        bundles.len(),
         secs / bundles.len() as f64,
         bundles.len() as f64 / secs,
         peak_rss_mib(),
@@ -235,7 +243,7 @@ fn main() {
         "batch: {CHAIRS} (1000 faces) + {HUMAN} (1500 faces), N = {N}; {} threads",
         std::thread::available_parallelism().map_or(0, |n| n.get())
     );
-    println!("preset\tpath\tmode\ts/mesh\tmeshes/s\tpeak MiB\tGFLOP/mesh\tGFLOP/s");
+    println!("preset\tpath\tmode\tB\ts/mesh\tmeshes/s\tpeak MiB\tGFLOP/mesh\tGFLOP/s");
     for case in wanted {
         let out = Command::new(&exe)
             .args(["--case", &case])

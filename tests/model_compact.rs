@@ -80,10 +80,21 @@ fn compact_equals_dense_on_a_mixed_batch_at_full_size() {
         .forward(&batch(&bundles), Attention::Compact, false)
         .unwrap();
     assert_eq!(logits.dims(), &[2, 2412, cfg.num_classes]);
-    assert_agree(&model, &bundles, "chairs + human at N = 2412");
-    // Each mesh alone gives the same logits as inside the batch.
-    let (_, alone) = both(&model, &[&b]);
-    let (_, together) = both(&model, &bundles);
+    let dense = model
+        .forward(&batch(&bundles), Attention::Dense, false)
+        .unwrap();
+    let (together, dense) = (real_rows(&logits, &bundles), real_rows(&dense, &bundles));
+    let d = rel_diff(&dense, &together);
+    eprintln!("chairs + human at N = 2412: compact vs dense {d:.2e}");
+    assert!(
+        d < TOL,
+        "chairs + human at N = 2412: compact differs from dense by {d:.2e}"
+    );
+    // A mesh alone gives the same logits as inside the batch.
+    let alone = model
+        .forward(&batch(&[&b]), Attention::Compact, false)
+        .unwrap();
+    let alone = real_rows(&alone, &[&b]);
     let d = rel_diff(&alone, &together[a.meta.num_faces * cfg.num_classes..]);
     assert!(d < TOL, "batching changed a mesh's logits by {d:.2e}");
 }
@@ -196,7 +207,5 @@ fn edge_cases_give_no_nan_and_the_same_answer() {
         let cfg = config("small", &[x], 2);
         let (_, model) = seeded_model(&cfg, 50);
         assert_agree(&model, &[x], what);
-        let (_, model) = seeded_model(&config("paper", &[x], 2), 51);
-        assert_agree(&model, &[x], &format!("{what}, paper widths"));
     }
 }

@@ -18,10 +18,11 @@ use candle_core::{Error, Result};
 )]
 #[serde(rename_all = "lowercase")]
 pub enum Attention {
-    /// Padded N x N masked attention (the reference).
-    #[default]
+    /// Padded N x N masked attention (the reference; O(N^2) time and memory).
     Dense,
-    /// The same function on the real structure (K + 1 keys per face, M cluster tokens).
+    /// The same function on the real structure (K + 1 keys per face, M cluster tokens); the
+    /// default, tested equal to `Dense` (tests/model_compact.rs).
+    #[default]
     Compact,
 }
 
