@@ -4,6 +4,10 @@
 //!
 //! Python baseline for the same job (scipy `eigsh` shift-invert + scikit-learn Ward), measured
 //! on this project's machine, one core: median 47 ms (1000 faces), 71 ms (1500 faces).
+//! Measured here (release, 2 cores shared with other jobs, load 5-10), median (min) over the
+//! meshes of each group: total 8.8 (4.6) ms at 1000 faces, 10.2 (5.9) ms at 1500 faces,
+//! 16.2 (11.2) ms at 2560 faces; of that, eigen 7.3 (3.8), 8.7 (4.6), 13.3 (8.9) ms and
+//! Ward 0.78 (0.74), 1.29 (1.19), 2.38 (2.23) ms.
 
 use met::features::{self, dual_graph::DualGraph, eigen, laplacian::Laplacian, FeatureSettings};
 use met::mesh::Mesh;
@@ -51,15 +55,24 @@ fn median(mut v: Vec<f64>) -> f64 {
     v[v.len() / 2]
 }
 
-/// Median over `reps` runs of f, in milliseconds.
-fn time<T>(reps: usize, mut f: impl FnMut() -> T) -> f64 {
+/// (median, min) over `reps` runs of f, in milliseconds. The min is the figure least
+/// disturbed by other processes on a shared machine.
+fn time<T>(reps: usize, mut f: impl FnMut() -> T) -> (f64, f64) {
     let mut ms = Vec::with_capacity(reps);
     for _ in 0..reps {
         let t = Instant::now();
         std::hint::black_box(f());
         ms.push(t.elapsed().as_secs_f64() * 1e3);
     }
-    median(ms)
+    let min = ms.iter().copied().fold(f64::INFINITY, f64::min);
+    (median(ms), min)
+}
+
+/// "median (min)" over meshes of the per-mesh figures.
+fn summary(t: &[(f64, f64)]) -> String {
+    let med = median(t.iter().map(|x| x.0).collect());
+    let min = median(t.iter().map(|x| x.1).collect());
+    format!("{med:>7.3} ({min:>6.3})")
 }
 
 fn main() {
@@ -101,10 +114,10 @@ fn main() {
     let settings = FeatureSettings::default();
     let reps = 50;
     println!(
-        "features benchmark: one thread, median of {reps} runs per mesh, then median over meshes"
+        "features benchmark: one thread; per mesh the median (min) of {reps} runs, then the median over meshes"
     );
     println!(
-        "{:<62} {:>6} {:>10} {:>10} {:>10}",
+        "{:<62} {:>6} {:>16} {:>16} {:>16}",
         "meshes", "faces", "eigen ms", "ward ms", "total ms"
     );
     for (label, files) in groups {
@@ -128,12 +141,12 @@ fn main() {
             total.push(time(reps, || features::compute(&mesh, &settings).unwrap()));
         }
         println!(
-            "{:<62} {:>6} {:>10.3} {:>10.3} {:>10.3}",
+            "{:<62} {:>6} {:>16} {:>16} {:>16}",
             label,
             faces,
-            median(eig),
-            median(ward),
-            median(total)
+            summary(&eig),
+            summary(&ward),
+            summary(&total)
         );
     }
 }
