@@ -4,10 +4,10 @@
 //!
 //! Python baseline for the same job (scipy `eigsh` shift-invert + scikit-learn Ward), measured
 //! on this project's machine, one core: median 47 ms (1000 faces), 71 ms (1500 faces).
-//! Measured here (release, 2 cores shared with other jobs, load 5-10), median (min) over the
-//! meshes of each group: total 8.8 (4.6) ms at 1000 faces, 10.2 (5.9) ms at 1500 faces,
-//! 16.2 (11.2) ms at 2560 faces; of that, eigen 7.3 (3.8), 8.7 (4.6), 13.3 (8.9) ms and
-//! Ward 0.78 (0.74), 1.29 (1.19), 2.38 (2.23) ms.
+//! Measured here (release, 2 cores shared with other jobs, load ~7), median (min) over the
+//! meshes of each group: total 6.8 (4.5) ms at 1000 faces, 9.9 (5.8) ms at 1500 faces,
+//! 14.5 (10.0) ms at 2560 faces; of that, eigen 5.3 (3.6), 5.5 (4.4), 11.8 (7.5) ms and
+//! Ward 0.75 (0.73), 1.31 (1.21), 2.38 (2.25) ms.
 
 use met::features::{self, dual_graph::DualGraph, eigen, laplacian::Laplacian, FeatureSettings};
 use met::mesh::Mesh;

@@ -27,7 +27,7 @@ use faer::{Accum, Conj, Mat, MatMut, Par, Side};
 /// Largest block size (the multiplicity of a repeated eigenvalue it can resolve).
 pub const MAX_BLOCK: usize = 4;
 /// Convergence: Ritz residual of the operator below this times the Ritz value.
-const TOLERANCE: f64 = 1e-11;
+const TOLERANCE: f64 = 1e-10;
 
 /// (L - sigma I)^-1 by a sparse Cholesky factor (AMD ordering), with the null space of L
 /// projected out before and after.
