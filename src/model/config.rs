@@ -85,7 +85,10 @@ impl Config {
         if self.in_dim == 0 || self.num_classes == 0 || self.max_clusters == 0 {
             return bad("in_dim, num_classes and max_clusters must be positive".into());
         }
-        if self.heads == 0 || self.d_t % self.heads != 0 || self.d_p % self.heads != 0 {
+        if self.heads == 0
+            || !self.d_t.is_multiple_of(self.heads)
+            || !self.d_p.is_multiple_of(self.heads)
+        {
             return bad(format!(
                 "d_t {} and d_p {} must be multiples of heads {}",
                 self.d_t, self.d_p, self.heads

@@ -165,9 +165,9 @@ pub fn accuracy(logits: &Tensor, bundles: &[&Bundle]) -> f64 {
 pub fn real_rows(logits: &Tensor, bundles: &[&Bundle]) -> Vec<f32> {
     let v: Vec<Vec<Vec<f32>>> = logits.to_vec3().unwrap();
     let mut out = Vec::new();
-    for (m, x) in bundles.iter().enumerate() {
-        for i in 0..x.meta.num_faces {
-            out.extend_from_slice(&v[m][i]);
+    for (rows, x) in v.iter().zip(bundles) {
+        for row in &rows[..x.meta.num_faces] {
+            out.extend_from_slice(row);
         }
     }
     out
