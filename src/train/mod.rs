@@ -92,7 +92,7 @@ pub struct TrainArgs {
     /// Continue the run in --out from its `last/` checkpoint (model and optimiser state).
     #[arg(long)]
     pub resume: bool,
-    /// Attention implementation for training [default: dense; with --resume: the run's].
+    /// Attention implementation for training [default: compact; with --resume: the run's].
     #[arg(long, value_enum)]
     pub attention: Option<Attention>,
     /// Split of the manifest to train on (6% of it is held out for validation).
