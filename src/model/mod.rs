@@ -21,6 +21,7 @@
 //! follows the optimiser's in-place updates), or load a checkpoint with
 //! `VarBuilder::from_mmaped_safetensors`.
 
+mod alloc;
 mod attention;
 mod batch;
 mod block;
@@ -61,8 +62,10 @@ pub struct MeT {
 }
 
 impl MeT {
+    /// Also tunes glibc malloc for candle's per-op allocations, once per process (alloc.rs).
     pub fn new(cfg: &Config, vb: VarBuilder) -> Result<Self> {
         cfg.check()?;
+        alloc::tune_malloc();
         let rng = dropout_rng(0);
         let dropout = Dropout::new(cfg.dropout, rng.clone());
         let layers = (0..cfg.layers)

@@ -1,0 +1,33 @@
+//! glibc malloc settings for candle's allocation pattern.
+//!
+//! candle's CPU backend allocates a fresh `Vec` for the result of every op and frees it when
+//! the graph drops it. With glibc's defaults, blocks above the (dynamic) mmap threshold are
+//! mmap'd and unmapped on free, and free memory at the top of the heap is trimmed back to the
+//! kernel, so every train step faults in and zeroes its activations and gradients again: in
+//! `cargo bench --bench model` (paper preset, compact train step) about a third of the time was
+//! kernel page-fault work (clear_page, page-table locks). Keeping blocks up to 32 MiB (glibc's
+//! largest mmap threshold) in the heap and never trimming it lets the next step reuse the pages.
+//! Peak memory is unchanged (the pages a step needs are resident during it anyway); freed
+//! memory is kept by the process until it exits.
+
+/// Apply the settings once per process (a no-op off glibc).
+pub(crate) fn tune_malloc() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    {
+        static ONCE: std::sync::Once = std::sync::Once::new();
+        ONCE.call_once(|| {
+            // <malloc.h>: int mallopt(int param, int value)
+            unsafe extern "C" {
+                fn mallopt(param: std::ffi::c_int, value: std::ffi::c_int) -> std::ffi::c_int;
+            }
+            const M_TRIM_THRESHOLD: std::ffi::c_int = -1;
+            const M_MMAP_THRESHOLD: std::ffi::c_int = -3;
+            // SAFETY: mallopt only changes allocator parameters; both values are in the
+            // documented ranges (a failed call returns 0 and leaves the defaults).
+            unsafe {
+                mallopt(M_MMAP_THRESHOLD, 32 << 20);
+                mallopt(M_TRIM_THRESHOLD, std::ffi::c_int::MAX);
+            }
+        });
+    }
+}
