@@ -3,14 +3,17 @@
 //! (+ label transfer) time of large meshes. Prints figures; no harness.
 
 use met::dataset::Dataset;
+use met::mesh;
 use met::mesh::clean::{clean, triangulate};
 use met::mesh::simplify::simplify;
 use met::mesh::transfer::{transfer_labels, FaceLocator};
-use met::mesh::{self, Mesh};
 use met::prep::{PrepArgs, PrepSettings};
-use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
+
+#[path = "../tests/common/subdivide.rs"]
+mod subdivide;
+use subdivide::subdivide;
 
 fn data(rel: &str) -> PathBuf {
     let p = Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -18,32 +21,6 @@ fn data(rel: &str) -> PathBuf {
         .join(rel);
     assert!(p.exists(), "data missing: {}", p.display());
     p
-}
-
-fn subdivide(m: &Mesh, labels: &[i64]) -> (Mesh, Vec<i64>) {
-    let mut vertices = m.vertices.clone();
-    let mut mid: HashMap<[u32; 2], u32> = HashMap::new();
-    let mut faces = Vec::new();
-    let mut out = Vec::new();
-    for (f, t) in m.faces.iter().enumerate() {
-        let mut e = [0u32; 3];
-        for i in 0..3 {
-            let (a, b) = (t[i], t[(i + 1) % 3]);
-            e[i] = *mid.entry([a.min(b), a.max(b)]).or_insert_with(|| {
-                let (p, q) = (m.vertices[a as usize], m.vertices[b as usize]);
-                vertices.push([0, 1, 2].map(|k| 0.5 * (p[k] + q[k])));
-                (vertices.len() - 1) as u32
-            });
-        }
-        faces.extend([
-            [t[0], e[0], e[2]],
-            [e[0], t[1], e[1]],
-            [e[2], e[1], t[2]],
-            [e[0], e[1], e[2]],
-        ]);
-        out.extend([labels[f]; 4]);
-    }
-    (Mesh { vertices, faces }, out)
 }
 
 fn median(mut xs: Vec<f64>) -> f64 {
