@@ -2,13 +2,54 @@
 //! Rust RNG so that runs and resumes are reproducible (candle's CPU RNG cannot be seeded).
 //!
 //! Feature row layout: v1 v2 v3 (columns 0..9), unit normal (9..12), eigenvectors (12..).
-//! A uniformly random rotation R, an isotropic scale s and a translation t map every vertex
-//! v -> s R v + t; the normal of the transformed triangle is R n (scale and translation do not
-//! change a unit normal). Each eigenvector column is negated with probability 1/2 (eigenvectors
-//! are only defined up to sign). Padding rows are left zero.
+//! A random rotation R ([`Rotation`]: none, about the up axis y, or uniform over SO(3)), an
+//! isotropic scale s and a translation t map every vertex v -> s R v + t; the normal of the
+//! transformed triangle is R n (scale and translation do not change a unit normal). Each
+//! eigenvector column is negated with probability 1/2 (eigenvectors are only defined up to
+//! sign). Padding rows are left zero.
 
 use crate::bundle::Bundle;
 use rand::Rng;
+
+/// Which random rotation training applies to each mesh.
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, clap::ValueEnum,
+)]
+#[serde(rename_all = "lowercase")]
+pub enum Rotation {
+    /// No rotation: the meshes keep the heading they were prepared in.
+    None,
+    /// A uniform angle about the up axis (y): for consistently oriented sets (COSEG), where
+    /// the up direction carries meaning but the heading should not.
+    #[default]
+    Up,
+    /// Uniform over SO(3): for sets whose meshes come in any orientation.
+    So3,
+}
+
+// Runs written before `Rotation` existed stored `rotate: true|false` (true was uniform SO(3)).
+impl<'de> serde::Deserialize<'de> for Rotation {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        #[derive(serde::Deserialize)]
+        #[serde(untagged)]
+        enum Stored {
+            Old(bool),
+            New(String),
+        }
+        match Stored::deserialize(d)? {
+            Stored::Old(true) => Ok(Rotation::So3),
+            Stored::Old(false) => Ok(Rotation::None),
+            Stored::New(s) => match s.as_str() {
+                "none" => Ok(Rotation::None),
+                "up" => Ok(Rotation::Up),
+                "so3" => Ok(Rotation::So3),
+                other => Err(serde::de::Error::custom(format!(
+                    "unknown rotation `{other}` (none, up, so3)"
+                ))),
+            },
+        }
+    }
+}
 
 /// Ranges of the random transform.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -18,7 +59,7 @@ pub struct AugmentSettings {
     pub max_scale: f32,
     /// Each translation coordinate drawn uniformly from [-translate, translate].
     pub translate: f32,
-    pub rotate: bool,
+    pub rotate: Rotation,
     pub flip_eigenvectors: bool,
 }
 
@@ -28,10 +69,27 @@ impl Default for AugmentSettings {
             min_scale: 0.8,
             max_scale: 1.2,
             translate: 0.1,
-            rotate: true,
+            rotate: Rotation::default(),
             flip_eigenvectors: true,
         }
     }
+}
+
+impl AugmentSettings {
+    /// Nothing changes a mesh.
+    pub fn is_identity(&self) -> bool {
+        self.rotate == Rotation::None
+            && self.min_scale == 1.0
+            && self.max_scale == 1.0
+            && self.translate == 0.0
+            && !self.flip_eigenvectors
+    }
+}
+
+/// Rotation by `angle` radians about the y axis (row-major).
+pub fn rotation_about_y(angle: f64) -> [[f32; 3]; 3] {
+    let (s, c) = angle.sin_cos();
+    [[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]].map(|r| r.map(|v| v as f32))
 }
 
 /// A uniformly distributed rotation matrix (row-major), from a uniform unit quaternion
@@ -66,7 +124,8 @@ pub fn random_rotation(rng: &mut impl Rng) -> [[f32; 3]; 3] {
     m.map(|r| r.map(|v| v as f32))
 }
 
-fn apply(m: &[[f32; 3]; 3], v: &[f32]) -> [f32; 3] {
+/// m v for a row-major 3 x 3 matrix.
+pub fn apply(m: &[[f32; 3]; 3], v: &[f32]) -> [f32; 3] {
     [0, 1, 2].map(|i| m[i][0] * v[0] + m[i][1] * v[1] + m[i][2] * v[2])
 }
 
@@ -75,10 +134,10 @@ pub fn augment(bundle: &mut Bundle, settings: &AugmentSettings, rng: &mut impl R
     let d = bundle.feature_dim();
     let f = bundle.meta.num_faces.min(bundle.n);
     let e = d - 12;
-    let rot = if settings.rotate {
-        random_rotation(rng)
-    } else {
-        [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
+    let rot = match settings.rotate {
+        Rotation::So3 => random_rotation(rng),
+        Rotation::Up => rotation_about_y(rng.random_range(0.0..std::f64::consts::TAU)),
+        Rotation::None => rotation_about_y(0.0),
     };
     let scale = if settings.max_scale > settings.min_scale {
         rng.random_range(settings.min_scale..=settings.max_scale)
@@ -205,6 +264,46 @@ mod tests {
         }
         assert_eq!(flipped, [true, true]);
         assert_eq!(kept, [true, true]);
+    }
+
+    #[test]
+    fn up_rotation_keeps_the_up_axis() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let orig = random_bundle(&mut rng);
+        let settings = AugmentSettings {
+            rotate: Rotation::Up,
+            min_scale: 1.0,
+            max_scale: 1.0,
+            translate: 0.0,
+            flip_eigenvectors: false,
+        };
+        let mut turned = 0;
+        for _ in 0..20 {
+            let mut b = orig.clone();
+            augment(&mut b, &settings, &mut rng);
+            let d = b.feature_dim();
+            for (row, old) in b.features.chunks_exact(d).zip(orig.features.chunks_exact(d)).take(2) {
+                for v in 0..4 {
+                    // y (and the normal's y) unchanged; the horizontal length unchanged.
+                    assert!((row[3 * v + 1] - old[3 * v + 1]).abs() < 1e-6);
+                    let h = |r: &[f32]| (r[3 * v].powi(2) + r[3 * v + 2].powi(2)).sqrt();
+                    assert!((h(row) - h(old)).abs() < 1e-5);
+                }
+                turned += (row[0] - old[0]).abs().gt(&1e-3) as usize;
+            }
+        }
+        assert!(turned > 30, "only {turned} of 40 rows turned");
+    }
+
+    #[test]
+    fn old_runs_read_rotate_bool() {
+        let r: Rotation = serde_json::from_str("true").unwrap();
+        assert_eq!(r, Rotation::So3);
+        let r: Rotation = serde_json::from_str("false").unwrap();
+        assert_eq!(r, Rotation::None);
+        let r: Rotation = serde_json::from_str("\"up\"").unwrap();
+        assert_eq!(r, Rotation::Up);
+        assert_eq!(serde_json::to_string(&Rotation::So3).unwrap(), "\"so3\"");
     }
 
     #[test]

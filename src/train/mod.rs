@@ -10,7 +10,7 @@ mod state;
 
 pub use state::{EpochMetrics, TrainState};
 
-use crate::augment::{augment, AugmentSettings};
+use crate::augment::{augment, AugmentSettings, Rotation};
 use crate::bundle::Bundle;
 use crate::checkpoint::{self, DeviceArg, ModelInfo};
 use crate::data::{self, PreparedData, Sample};
@@ -19,7 +19,7 @@ use crate::metrics::{MeshPrediction, Metrics};
 use crate::model::{Attention, Batch, Config, MeT};
 use candle_core::{DType, Device, Tensor};
 use candle_nn::{VarBuilder, VarMap};
-use optim::{AdamW, AdamWParams, GradAccumulator};
+use optim::{AdamW, AdamWParams, GradAccumulator, Schedule};
 use rand::seq::SliceRandom;
 use rand::SeedableRng;
 use state::{read_history, read_json, write_history};
@@ -101,6 +101,40 @@ pub struct TrainArgs {
     /// Train on the meshes as prepared (no rotation, scaling, translation, sign flips).
     #[arg(long)]
     pub no_augment: bool,
+    /// Random rotation of each training mesh: none, about the up axis (y), or uniform SO(3).
+    #[arg(long, value_enum, default_value_t)]
+    pub rotate: Rotation,
+    /// No random isotropic scaling (default: uniform in [0.8, 1.2]).
+    #[arg(long)]
+    pub no_scale: bool,
+    /// No random translation (default: each coordinate uniform in [-0.1, 0.1]).
+    #[arg(long)]
+    pub no_translate: bool,
+    /// Keep the sign of every eigenvector column (default: each flipped with probability 1/2).
+    #[arg(long)]
+    pub no_eigen_flip: bool,
+    /// Learning-rate schedule: constant, or linear warmup (5% of the steps) then cosine decay
+    /// to 0 at the last step of --epochs.
+    #[arg(long, value_enum, default_value_t)]
+    pub schedule: Schedule,
+}
+
+impl TrainArgs {
+    /// The augmentation these flags ask for; None when nothing would change a mesh.
+    pub fn augment_settings(&self) -> Option<AugmentSettings> {
+        if self.no_augment {
+            return None;
+        }
+        let d = AugmentSettings::default();
+        let s = AugmentSettings {
+            rotate: self.rotate,
+            min_scale: if self.no_scale { 1.0 } else { d.min_scale },
+            max_scale: if self.no_scale { 1.0 } else { d.max_scale },
+            translate: if self.no_translate { 0.0 } else { d.translate },
+            flip_eigenvectors: !self.no_eigen_flip,
+        };
+        (!s.is_identity()).then_some(s)
+    }
 }
 
 const DEFAULT_MICRO_BATCH: usize = 2;
@@ -226,7 +260,13 @@ pub fn run(args: &TrainArgs) -> Result<()> {
     let train_idx: Vec<usize> = (0..samples.len())
         .filter(|i| val_idx.binary_search(i).is_err())
         .collect();
-    let augment_settings = (!args.no_augment).then(AugmentSettings::default);
+    // A resumed run keeps its own augmentation and schedule.
+    let (augment_settings, schedule) = match &resumed {
+        Some(st) => (st.augment, st.schedule),
+        None => (args.augment_settings(), args.schedule),
+    };
+    let steps_per_epoch = train_idx.len().div_ceil(args.batch_size) as u64;
+    let lr_at = |step: u64| schedule.lr(args.lr, step, steps_per_epoch * args.epochs as u64);
 
     let metrics_path = args.out.join(METRICS_FILE);
     let start_epoch = resumed.as_ref().map_or(0, |s| s.epoch);
@@ -263,6 +303,7 @@ pub fn run(args: &TrainArgs) -> Result<()> {
         info: &info,
         device: &device,
         micro,
+        lr_at: &lr_at,
     };
     for epoch in start_epoch + 1..=args.epochs {
         let t0 = Instant::now();
@@ -332,10 +373,14 @@ pub fn run(args: &TrainArgs) -> Result<()> {
             val_accuracy: score,
             best_val_accuracy: best,
             validation: validation.clone(),
-            optimizer: opt.params,
+            optimizer: AdamWParams {
+                lr: args.lr,
+                ..opt.params
+            },
             batch_size: args.batch_size,
             micro_batch: micro,
             augment: augment_settings,
+            schedule,
         };
         let line = EpochMetrics {
             epoch,
@@ -384,6 +429,8 @@ struct Context<'a> {
     info: &'a ModelInfo,
     device: &'a Device,
     micro: usize,
+    /// Learning rate of optimiser step `n` (1-based).
+    lr_at: &'a dyn Fn(u64) -> f64,
 }
 
 impl Context<'_> {
@@ -467,6 +514,7 @@ impl Context<'_> {
                     last_dir.display()
                 )));
             }
+            opt.params.lr = (self.lr_at)(opt.step + 1);
             opt.apply(&acc.grads)?;
             seen += batch.len();
             let rate = seen as f64 / t0.elapsed().as_secs_f64().max(1e-9);

@@ -29,6 +29,39 @@ impl Default for AdamWParams {
     }
 }
 
+/// Learning rate as a function of the optimiser step.
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize,
+    clap::ValueEnum,
+)]
+#[serde(rename_all = "lowercase")]
+pub enum Schedule {
+    /// The base rate at every step.
+    #[default]
+    Constant,
+    /// Linear warmup over the first 5% of the steps, then cosine decay to 0 at the last.
+    Cosine,
+}
+
+impl Schedule {
+    /// Rate of step `step` (1-based) of `total` steps, for base rate `base`.
+    pub fn lr(self, base: f64, step: u64, total: u64) -> f64 {
+        match self {
+            Schedule::Constant => base,
+            Schedule::Cosine => {
+                let total = total.max(1) as f64;
+                let warmup = (0.05 * total).ceil().max(1.0);
+                let s = step as f64;
+                if s <= warmup {
+                    return base * s / warmup;
+                }
+                let progress = ((s - warmup) / (total - warmup).max(1.0)).min(1.0);
+                base * 0.5 * (1.0 + (std::f64::consts::PI * progress).cos())
+            }
+        }
+    }
+}
+
 /// AdamW over every variable of a `VarMap`, in key order.
 pub struct AdamW {
     names: Vec<String>,
@@ -158,6 +191,25 @@ impl GradAccumulator {
 
 #[cfg(test)]
 mod tests {
+
+    #[test]
+    fn cosine_warms_up_then_decays_to_zero() {
+        let s = Schedule::Cosine;
+        // 100 steps: warmup over 5, peak at 5, half at the middle of the decay, 0 at the end.
+        assert!((s.lr(1.0, 1, 100) - 0.2).abs() < 1e-12);
+        assert!((s.lr(1.0, 5, 100) - 1.0).abs() < 1e-12);
+        assert!((s.lr(1.0, 52, 100) - 0.5).abs() < 0.02);
+        assert!(s.lr(1.0, 100, 100).abs() < 1e-12);
+        assert!(s.lr(1.0, 150, 100).abs() < 1e-12);
+        let mut prev = f64::INFINITY;
+        for step in 5..=100 {
+            let lr = s.lr(1.0, step, 100);
+            assert!(lr <= prev);
+            prev = lr;
+        }
+        assert_eq!(Schedule::Constant.lr(3e-4, 77, 100), 3e-4);
+    }
+
     use super::*;
     use candle_core::{DType, Device};
 

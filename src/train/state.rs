@@ -1,7 +1,7 @@
 //! What a run folder records besides the weights: `state.json` of a checkpoint and the lines of
 //! `metrics.jsonl`.
 
-use super::optim::AdamWParams;
+use super::optim::{AdamWParams, Schedule};
 use crate::augment::AugmentSettings;
 use crate::error::{Error, Result};
 use std::path::Path;
@@ -24,6 +24,9 @@ pub struct TrainState {
     pub batch_size: usize,
     pub micro_batch: usize,
     pub augment: Option<AugmentSettings>,
+    /// Learning-rate schedule (runs from before schedules were constant).
+    #[serde(default)]
+    pub schedule: Schedule,
 }
 
 /// One line of `metrics.jsonl`.
