@@ -22,8 +22,10 @@ enum Command {
     Train(met::train::TrainArgs),
     /// Score a trained model on prepared bundles.
     Eval(met::eval::EvalArgs),
-    /// Label every face of a mesh (OBJ, PLY or OFF) with a trained model.
+    /// Label every face of a mesh (OBJ, PLY or OFF) with a built-in or trained model.
     Predict(met::predict::PredictArgs),
+    /// List the built-in models: classes, training data, preset, test accuracy.
+    Models(met::builtin::ModelsArgs),
 }
 
 fn main() -> anyhow::Result<()> {
@@ -34,6 +36,7 @@ fn main() -> anyhow::Result<()> {
         Command::Train(a) => met::train::run(a),
         Command::Eval(a) => met::eval::run(a),
         Command::Predict(a) => met::predict::run(a),
+        Command::Models(a) => met::builtin::run(a),
     };
     if let Err(e) = result {
         // One line, naming the file and the problem; no backtrace for user errors.

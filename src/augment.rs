@@ -131,9 +131,7 @@ pub fn apply(m: &[[f32; 3]; 3], v: &[f32]) -> [f32; 3] {
 
 /// Augment the real feature rows of `bundle` in place.
 pub fn augment(bundle: &mut Bundle, settings: &AugmentSettings, rng: &mut impl Rng) {
-    let d = bundle.feature_dim();
-    let f = bundle.meta.num_faces.min(bundle.n);
-    let e = d - 12;
+    let e = bundle.feature_dim() - 12;
     let rot = match settings.rotate {
         Rotation::So3 => random_rotation(rng),
         Rotation::Up => rotation_about_y(rng.random_range(0.0..std::f64::consts::TAU)),
@@ -159,16 +157,30 @@ pub fn augment(bundle: &mut Bundle, settings: &AugmentSettings, rng: &mut impl R
             }
         })
         .collect();
+    transform(bundle, &rot, scale, shift, &signs);
+}
+
+/// Turn the real feature rows of `bundle` by `angle` radians about the up axis (y): the check
+/// that a model ignores heading (`met eval --turn`).
+pub fn turn_about_up(bundle: &mut Bundle, angle: f64) {
+    let e = bundle.feature_dim() - 12;
+    transform(bundle, &rotation_about_y(angle), 1.0, [0.0; 3], &vec![1.0; e]);
+}
+
+/// v -> scale * rot v + shift for every vertex, n -> rot n, eigenvector column j times signs[j].
+fn transform(bundle: &mut Bundle, rot: &[[f32; 3]; 3], scale: f32, shift: [f32; 3], signs: &[f32]) {
+    let d = bundle.feature_dim();
+    let f = bundle.meta.num_faces.min(bundle.n);
     for row in bundle.features.chunks_exact_mut(d).take(f) {
         for v in 0..3 {
-            let p = apply(&rot, &row[3 * v..3 * v + 3]);
+            let p = apply(rot, &row[3 * v..3 * v + 3]);
             for k in 0..3 {
                 row[3 * v + k] = scale * p[k] + shift[k];
             }
         }
-        let n = apply(&rot, &row[9..12]);
+        let n = apply(rot, &row[9..12]);
         row[9..12].copy_from_slice(&n);
-        for (x, s) in row[12..].iter_mut().zip(&signs) {
+        for (x, s) in row[12..].iter_mut().zip(signs) {
             *x *= s;
         }
     }

@@ -102,7 +102,8 @@ impl ModelInfo {
 pub struct LoadedModel {
     pub info: ModelInfo,
     pub model: MeT,
-    pub dir: PathBuf,
+    /// Where the model came from: its directory, or `built-in model NAME`.
+    pub origin: String,
 }
 
 /// Put back a directory parked by an interrupted [`write_dir`].
@@ -203,7 +204,13 @@ pub fn read_info(dir: &Path) -> Result<ModelInfo> {
     }
     let path = dir.join(CONFIG_FILE);
     let text = std::fs::read_to_string(&path).map_err(|e| Error::io(&path, e))?;
-    let info: ModelInfo = serde_json::from_str(&text)
+    parse_info(&text, &path)
+}
+
+/// Parse and check the text of a `config.json`; `path` names it in errors.
+pub fn parse_info(text: &str, path: &Path) -> Result<ModelInfo> {
+    let path = path.to_path_buf();
+    let info: ModelInfo = serde_json::from_str(text)
         .map_err(|e| Error::input(&path, format!("not a valid met model config: {e}")))?;
     if info.format != FORMAT {
         return Err(Error::input(&path, format!("format is not `{FORMAT}`")));
@@ -243,13 +250,29 @@ pub fn load(path: &Path, device: &Device) -> Result<LoadedModel> {
     let info = read_info(dir)?;
     let path = dir.join(WEIGHTS_FILE);
     let tensors = read_tensors(&path, device)?;
+    from_tensors(info, tensors, &path, dir.display().to_string(), device)
+}
+
+/// A model for inference from its config and weights (any float dtype; computed in f32).
+/// `path` names the weights in errors; `origin` says where the model came from.
+pub fn from_tensors(
+    info: ModelInfo,
+    tensors: HashMap<String, Tensor>,
+    path: &Path,
+    origin: String,
+    device: &Device,
+) -> Result<LoadedModel> {
+    let tensors = tensors
+        .into_iter()
+        .map(|(k, t)| Ok((k, t.to_dtype(DType::F32)?)))
+        .collect::<Result<HashMap<_, _>>>()?;
     let vb = VarBuilder::from_tensors(tensors, DType::F32, device);
     let model = MeT::new(&info.model, vb)
-        .map_err(|e| Error::input(&path, format!("weights do not fit config.json: {e}")))?;
+        .map_err(|e| Error::input(path, format!("weights do not fit config.json: {e}")))?;
     Ok(LoadedModel {
         info,
         model,
-        dir: dir.to_path_buf(),
+        origin,
     })
 }
 

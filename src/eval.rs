@@ -3,7 +3,7 @@
 //! stdout, a readable table to stderr.
 
 use crate::bundle::Bundle;
-use crate::checkpoint::{self, DeviceArg};
+use crate::checkpoint::DeviceArg;
 use crate::data::PreparedData;
 use crate::error::{Error, Result};
 use crate::metrics::{self, MeshPrediction, Metrics, Summary};
@@ -17,9 +17,10 @@ pub struct EvalArgs {
     /// Prepared data folder (the output of `met prep`).
     #[arg(long)]
     pub data: PathBuf,
-    /// Model directory, or a run folder (its `best/` model is used).
+    /// A built-in model's name (`met models` lists them), a model directory, or a run folder
+    /// (its `best/` model is used).
     #[arg(long)]
-    pub model: PathBuf,
+    pub model: String,
     /// Split of the manifest to score.
     #[arg(long, default_value = "test")]
     pub split: String,
@@ -32,6 +33,13 @@ pub struct EvalArgs {
     /// Meshes per forward pass.
     #[arg(long, default_value_t = 2)]
     pub batch_size: usize,
+    /// Turn every mesh by a random angle about the up axis (y) before scoring, seeded by
+    /// --turn-seed: the check that a model does not depend on the heading of a mesh.
+    #[arg(long)]
+    pub turn: bool,
+    /// Seed of the --turn angles (mesh i of the split gets the i-th angle).
+    #[arg(long, default_value_t = 0)]
+    pub turn_seed: u64,
 }
 
 /// Scores of one mesh.
@@ -68,13 +76,21 @@ pub fn evaluate(args: &EvalArgs) -> Result<EvalReport> {
         return Err(Error::invalid("--batch-size must be at least 1"));
     }
     let device = args.device.device()?;
-    let loaded = checkpoint::load(&args.model, &device)?;
+    let loaded = crate::builtin::load_model(&args.model, &device)?;
     let info = &loaded.info;
     let data = PreparedData::open(&args.data)?;
     info.check_classes(&data.manifest.classes, &data.manifest_path())?;
-    let samples = data.load_split(&args.split)?;
+    let mut samples = data.load_split(&args.split)?;
     for s in &samples {
         info.check_fits(&s.bundle, &s.path)?;
+    }
+    if args.turn {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(args.turn_seed);
+        for s in &mut samples {
+            let angle = rng.random_range(0.0..std::f64::consts::TAU);
+            crate::augment::turn_about_up(&mut s.bundle, angle);
+        }
     }
     let attention = args.attention.unwrap_or(info.attention);
     let bundles: Vec<&Bundle> = samples.iter().map(|s| &s.bundle).collect();
@@ -129,7 +145,7 @@ pub fn evaluate(args: &EvalArgs) -> Result<EvalReport> {
         });
     }
     Ok(EvalReport {
-        model: loaded.dir.display().to_string(),
+        model: loaded.origin.clone(),
         data: data.dir.display().to_string(),
         split: args.split.clone(),
         attention,

@@ -9,6 +9,7 @@
 
 pub mod atomic;
 pub mod augment;
+pub mod builtin;
 pub mod bundle;
 pub mod checkpoint;
 pub mod data;

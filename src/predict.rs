@@ -4,7 +4,7 @@
 //! every INPUT face through the prep's face map.
 
 use crate::bundle::Bundle;
-use crate::checkpoint::{self, DeviceArg};
+use crate::checkpoint::DeviceArg;
 use crate::error::{Error, Result};
 use crate::mesh::InputMesh;
 use crate::model::{Attention, Batch};
@@ -15,9 +15,14 @@ use std::path::{Path, PathBuf};
 pub struct PredictArgs {
     /// Mesh to label (OBJ, PLY or OFF; any size, triangles or polygons).
     pub mesh: PathBuf,
-    /// Model directory, or a run folder (its `best/` model is used).
-    #[arg(long)]
-    pub model: PathBuf,
+    /// A built-in model's name (`met models` lists them), a model directory, or a run folder
+    /// (its `best/` model is used).
+    #[arg(long, default_value = crate::builtin::DEFAULT_MODEL)]
+    pub model: String,
+    /// The up axis of the mesh file: z turns a Z-up file (most STL/CAD exports) to the y-up
+    /// frame the built-in models were trained in before labelling it.
+    #[arg(long, value_enum, default_value_t)]
+    pub up: UpAxis,
     /// Where to write labels.json (one 0-based label per input face, and the class names).
     #[arg(short = 'o', long)]
     pub output: PathBuf,
@@ -35,6 +40,36 @@ pub struct PredictArgs {
     pub device: DeviceArg,
 }
 
+/// `--up`: which axis of the file points up.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
+pub enum UpAxis {
+    /// y up (OBJ/glTF convention, the MeshCNN data sets).
+    #[default]
+    Y,
+    /// z up (most STL and CAD exports).
+    Z,
+}
+
+impl UpAxis {
+    /// The mesh turned so that its up axis is y: z-up (x, y, z) -> (x, z, -y), a rotation of
+    /// -90 degrees about x (no mirror, so face orientation and normals stay right).
+    pub fn to_y_up(self, mesh: &InputMesh) -> InputMesh {
+        let mut out = mesh.clone();
+        if self == UpAxis::Z {
+            for v in &mut out.vertices {
+                *v = [v[0], v[2], -v[1]];
+            }
+        }
+        out
+    }
+}
+
+fn mesh_name(path: &Path) -> String {
+    path.file_name()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default()
+}
+
 /// The content of labels.json.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Labels {
@@ -49,9 +84,19 @@ pub struct Labels {
 /// Label a mesh file; returns the labels and the mesh as read.
 pub fn predict_file(args: &PredictArgs) -> Result<(Labels, InputMesh)> {
     let device = args.device.device()?;
-    let loaded = checkpoint::load(&args.model, &device)?;
+    let loaded = crate::builtin::load_model(&args.model, &device)?;
     let info = &loaded.info;
-    let prepared = crate::prep::prepare_file(&args.mesh, &info.prep)?;
+    let input = crate::mesh::load(&args.mesh)?;
+    let mut prepared = crate::prep::prepare_mesh(
+        args.up.to_y_up(&input),
+        None,
+        &info.prep,
+        &args.mesh,
+        &mesh_name(&args.mesh),
+        "predict",
+    )?;
+    // Outputs show the mesh in its own frame.
+    prepared.input = input;
     let bundle = &prepared.bundle;
     info.check_fits(bundle, &args.mesh)?;
     let f = bundle.num_faces();

@@ -69,19 +69,19 @@ pub struct TrainArgs {
     /// Total number of epochs (with --resume: up to this many in all).
     #[arg(long, default_value_t = 100)]
     pub epochs: usize,
-    /// Meshes per optimiser step.
-    #[arg(long, default_value_t = 12)]
-    pub batch_size: usize,
+    /// Meshes per optimiser step [default: 12; with --resume: the run's].
+    #[arg(long)]
+    pub batch_size: Option<usize>,
     /// Meshes per forward pass; gradients accumulate over the micro-batches of a batch
-    /// [default: min(2, --batch-size)].
+    /// [default: min(2, --batch-size); with --resume: the run's].
     #[arg(long)]
     pub micro_batch: Option<usize>,
-    /// AdamW learning rate.
-    #[arg(long, default_value_t = 5e-5)]
-    pub lr: f64,
-    /// AdamW decoupled weight decay.
-    #[arg(long, default_value_t = 0.01)]
-    pub weight_decay: f64,
+    /// AdamW (base) learning rate [default: 5e-5; with --resume: the run's].
+    #[arg(long)]
+    pub lr: Option<f64>,
+    /// AdamW decoupled weight decay [default: 0.01; with --resume: the run's].
+    #[arg(long)]
+    pub weight_decay: Option<f64>,
     /// Seed of the weight init, the validation split, the shuffling, the augmentation and
     /// dropout [default: 0; with --resume: the run's].
     #[arg(long)]
@@ -117,6 +117,10 @@ pub struct TrainArgs {
     /// to 0 at the last step of --epochs.
     #[arg(long, value_enum, default_value_t)]
     pub schedule: Schedule,
+    /// Stop after this epoch, as if the run had been interrupted there (the schedule still
+    /// runs to --epochs; continue with --resume).
+    #[arg(long)]
+    pub stop_at: Option<usize>,
 }
 
 impl TrainArgs {
@@ -138,24 +142,44 @@ impl TrainArgs {
 }
 
 const DEFAULT_MICRO_BATCH: usize = 2;
+const DEFAULT_BATCH_SIZE: usize = 12;
 
-/// Run `met train`.
-pub fn run(args: &TrainArgs) -> Result<()> {
-    if args.batch_size == 0 {
+/// Batch sizes and optimiser settings: the flags, else (with --resume) the run's, else the
+/// defaults. Returns (batch size, micro-batch, AdamW parameters).
+fn batching_and_optimiser(
+    args: &TrainArgs,
+    resumed: Option<&TrainState>,
+) -> Result<(usize, usize, AdamWParams)> {
+    let batch = args
+        .batch_size
+        .or(resumed.map(|s| s.batch_size))
+        .unwrap_or(DEFAULT_BATCH_SIZE);
+    if batch == 0 {
         return Err(Error::invalid("--batch-size must be at least 1"));
     }
     let micro = args
         .micro_batch
-        .unwrap_or(DEFAULT_MICRO_BATCH.min(args.batch_size));
+        .or(resumed.map(|s| s.micro_batch))
+        .unwrap_or(DEFAULT_MICRO_BATCH.min(batch));
     if micro == 0 {
         return Err(Error::invalid("--micro-batch must be at least 1"));
     }
-    if micro > args.batch_size {
+    if micro > batch {
         return Err(Error::invalid(format!(
-            "--micro-batch {micro} is larger than --batch-size {}",
-            args.batch_size
+            "--micro-batch {micro} is larger than --batch-size {batch}"
         )));
     }
+    let base = resumed.map_or_else(AdamWParams::default, |s| s.optimizer);
+    let params = AdamWParams {
+        lr: args.lr.unwrap_or(base.lr),
+        weight_decay: args.weight_decay.unwrap_or(base.weight_decay),
+        ..base
+    };
+    Ok((batch, micro, params))
+}
+
+/// Run `met train`.
+pub fn run(args: &TrainArgs) -> Result<()> {
     if args.epochs == 0 {
         return Err(Error::invalid("--epochs must be at least 1"));
     }
@@ -193,6 +217,7 @@ pub fn run(args: &TrainArgs) -> Result<()> {
         }
         None
     };
+    let (batch_size, micro, params) = batching_and_optimiser(args, resumed.as_ref())?;
     let info = match &resumed {
         Some(_) => {
             let mut info = checkpoint::read_info(&last_dir)?;
@@ -222,11 +247,6 @@ pub fn run(args: &TrainArgs) -> Result<()> {
         &info.model,
         VarBuilder::from_varmap(&varmap, DType::F32, &device),
     )?;
-    let params = AdamWParams {
-        lr: args.lr,
-        weight_decay: args.weight_decay,
-        ..Default::default()
-    };
     let mut opt = AdamW::new(&varmap, params)?;
     let seed = match &resumed {
         Some(st) => {
@@ -265,8 +285,8 @@ pub fn run(args: &TrainArgs) -> Result<()> {
         Some(st) => (st.augment, st.schedule),
         None => (args.augment_settings(), args.schedule),
     };
-    let steps_per_epoch = train_idx.len().div_ceil(args.batch_size) as u64;
-    let lr_at = |step: u64| schedule.lr(args.lr, step, steps_per_epoch * args.epochs as u64);
+    let steps_per_epoch = train_idx.len().div_ceil(batch_size) as u64;
+    let lr_at = |step: u64| schedule.lr(params.lr, step, steps_per_epoch * args.epochs as u64);
 
     let metrics_path = args.out.join(METRICS_FILE);
     let start_epoch = resumed.as_ref().map_or(0, |s| s.epoch);
@@ -294,7 +314,7 @@ pub fn run(args: &TrainArgs) -> Result<()> {
         count_params(&varmap),
         start_epoch + 1,
         args.epochs,
-        args.batch_size,
+        batch_size,
         info.attention
     );
 
@@ -305,7 +325,8 @@ pub fn run(args: &TrainArgs) -> Result<()> {
         micro,
         lr_at: &lr_at,
     };
-    for epoch in start_epoch + 1..=args.epochs {
+    let last_epoch = args.stop_at.map_or(args.epochs, |s| s.min(args.epochs));
+    for epoch in start_epoch + 1..=last_epoch {
         let t0 = Instant::now();
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
         rng.set_stream(epoch as u64);
@@ -317,7 +338,7 @@ pub fn run(args: &TrainArgs) -> Result<()> {
             &model,
             &mut opt,
             &order,
-            args.batch_size,
+            batch_size,
             augment_settings.as_ref(),
             &mut rng,
             epoch,
@@ -373,11 +394,8 @@ pub fn run(args: &TrainArgs) -> Result<()> {
             val_accuracy: score,
             best_val_accuracy: best,
             validation: validation.clone(),
-            optimizer: AdamWParams {
-                lr: args.lr,
-                ..opt.params
-            },
-            batch_size: args.batch_size,
+            optimizer: params,
+            batch_size,
             micro_batch: micro,
             augment: augment_settings,
             schedule,

@@ -1,0 +1,70 @@
+//! Turn a trained run into a built-in model directory `models/<name>/` (see src/builtin.rs):
+//!
+//! ```text
+//! cargo run --release --example export_builtin -- --run runs/coseg_chairs --name chairs \
+//!   --data-set coseg_chairs --description "COSEG chairs" --classes back,seat,legs \
+//!   --eval results/coseg_chairs/eval.json --eval-turned results/coseg_chairs/eval_turned.json \
+//!   --epochs 25 --preset small --command "met train ..." --out models/chairs
+//! ```
+
+use clap::Parser;
+use std::path::PathBuf;
+
+#[derive(Parser)]
+struct Args {
+    /// Run folder or model directory.
+    #[arg(long)]
+    run: PathBuf,
+    #[arg(long)]
+    name: String,
+    #[arg(long)]
+    data_set: String,
+    #[arg(long)]
+    description: String,
+    /// Readable class names, comma-separated, in label order (default: the data set's ids).
+    #[arg(long)]
+    classes: Option<String>,
+    /// `met eval` JSON on the test split.
+    #[arg(long)]
+    eval: PathBuf,
+    /// `met eval --turn` JSON on the test split.
+    #[arg(long)]
+    eval_turned: Option<PathBuf>,
+    #[arg(long)]
+    epochs: usize,
+    #[arg(long)]
+    preset: String,
+    #[arg(long)]
+    command: String,
+    #[arg(long)]
+    out: PathBuf,
+}
+
+fn read(path: &PathBuf) -> anyhow::Result<serde_json::Value> {
+    Ok(serde_json::from_str(&std::fs::read_to_string(path)?)?)
+}
+
+fn main() -> anyhow::Result<()> {
+    let a = Args::parse();
+    let eval = read(&a.eval)?;
+    let turned = a.eval_turned.as_ref().map(read).transpose()?;
+    let card = met::builtin::Card {
+        name: a.name,
+        data_set: a.data_set,
+        description: a.description,
+        preset: a.preset,
+        epochs: a.epochs,
+        test_area_accuracy: eval["area_accuracy"]
+            .as_f64()
+            .ok_or_else(|| anyhow::anyhow!("{}: no area_accuracy", a.eval.display()))?,
+        test_area_accuracy_turned: turned.and_then(|t| t["area_accuracy"].as_f64()),
+        test_soft_edge_accuracy: eval["soft_edge_accuracy"].as_f64(),
+        train_command: a.command,
+    };
+    let classes = a
+        .classes
+        .map(|c| c.split(',').map(|s| s.trim().to_string()).collect());
+    met::builtin::export(&a.run, classes, &card, &a.out)?;
+    eprintln!("wrote {}", a.out.display());
+    Ok(())
+}

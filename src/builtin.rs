@@ -1,0 +1,190 @@
+//! Built-in models: the trained models of `models/<name>/` are compiled into the binary
+//! (build.rs), with f16 weights, so `met predict mesh.obj -o labels.json` works with nothing
+//! but the binary. `--model NAME` picks one, `--model DIR` a trained model directory instead.
+
+use crate::checkpoint::{self, LoadedModel, ModelInfo};
+use crate::error::{Error, Result};
+use candle_core::Device;
+use std::path::Path;
+
+/// One embedded model: the three files of its `models/<name>/` directory.
+pub struct Builtin {
+    pub name: &'static str,
+    config: &'static str,
+    weights: &'static [u8],
+    card: &'static str,
+}
+
+include!(concat!(env!("OUT_DIR"), "/builtin_models.rs"));
+
+/// The model `met predict` uses without `--model`: human body parts.
+pub const DEFAULT_MODEL: &str = "human";
+
+/// `card.json` of a built-in model: what it was trained on and what it scored.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Card {
+    pub name: String,
+    /// The MeshCNN data set it was trained on (a folder of ../shared/data in this project).
+    pub data_set: String,
+    pub description: String,
+    pub preset: String,
+    pub epochs: usize,
+    /// Area-weighted face accuracy on the data set's test split (`met eval`).
+    pub test_area_accuracy: f64,
+    /// The same with every test mesh turned by a random angle about the up axis.
+    pub test_area_accuracy_turned: Option<f64>,
+    /// MeshCNN's soft-edge accuracy on the test split.
+    pub test_soft_edge_accuracy: Option<f64>,
+    /// The command that trained it (see results/run.sh).
+    pub train_command: String,
+}
+
+/// Every built-in model, sorted by name.
+pub fn all() -> &'static [Builtin] {
+    BUILTINS
+}
+
+/// The built-in model called `name`.
+pub fn find(name: &str) -> Option<&'static Builtin> {
+    BUILTINS.iter().find(|b| b.name == name)
+}
+
+fn names() -> String {
+    let n: Vec<&str> = BUILTINS.iter().map(|b| b.name).collect();
+    if n.is_empty() {
+        "none in this build".into()
+    } else {
+        n.join(", ")
+    }
+}
+
+impl Builtin {
+    fn origin(&self) -> String {
+        format!("built-in model `{}`", self.name)
+    }
+
+    pub fn info(&self) -> Result<ModelInfo> {
+        let path = Path::new(self.name).join(checkpoint::CONFIG_FILE);
+        checkpoint::parse_info(self.config, &path)
+    }
+
+    pub fn card(&self) -> Result<Card> {
+        serde_json::from_str(self.card).map_err(|e| {
+            Error::input(Path::new(self.name).join("card.json"), format!("not valid: {e}"))
+        })
+    }
+
+    /// The model on `device`, its f16 weights widened to f32.
+    pub fn load(&self, device: &Device) -> Result<LoadedModel> {
+        let path = Path::new(self.name).join(checkpoint::WEIGHTS_FILE);
+        let tensors = candle_core::safetensors::load_buffer(self.weights, device)
+            .map_err(|e| Error::input(&path, format!("cannot read tensors: {e}")))?;
+        checkpoint::from_tensors(self.info()?, tensors, &path, self.origin(), device)
+    }
+}
+
+/// Load what `--model` names: a built-in model's name, else a model directory or run folder.
+/// A built-in name wins over a directory of the same name (write `./human` for the directory).
+pub fn load_model(arg: &str, device: &Device) -> Result<LoadedModel> {
+    if let Some(b) = find(arg) {
+        return b.load(device);
+    }
+    let path = Path::new(arg);
+    if !path.exists() {
+        return Err(Error::invalid(format!(
+            "unknown model `{arg}`: not a directory, nor a built-in model ({}; `met models` lists them)",
+            names()
+        )));
+    }
+    checkpoint::load(path, device)
+}
+
+/// Arguments of `met models`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct ModelsArgs {
+    /// Print the model cards as JSON instead of a table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Run `met models`: list the built-in models.
+pub fn run(args: &ModelsArgs) -> Result<()> {
+    let mut rows = Vec::new();
+    for b in BUILTINS {
+        rows.push((b.card()?, b.info()?));
+    }
+    if args.json {
+        let cards: Vec<serde_json::Value> = rows
+            .iter()
+            .map(|(c, i)| {
+                let mut v = serde_json::to_value(c).unwrap_or_default();
+                v["classes"] = serde_json::json!(i.classes);
+                v["default"] = serde_json::json!(c.name == DEFAULT_MODEL);
+                v
+            })
+            .collect();
+        let text = serde_json::to_string_pretty(&cards).map_err(|e| Error::invalid(e))?;
+        return print(&(text + "\n"));
+    }
+    let mut out = String::new();
+    for (c, i) in &rows {
+        let pct = |v: Option<f64>| v.map_or("-".into(), |v| format!("{:.2}%", 100.0 * v));
+        out.push_str(&format!(
+            "{}{}\n  {} (trained on {}, {} preset, {} epochs)\n  classes: {}\n  test accuracy {} (turned about the up axis {}), soft-edge {}\n",
+            c.name,
+            if c.name == DEFAULT_MODEL { " (default)" } else { "" },
+            c.description,
+            c.data_set,
+            c.preset,
+            c.epochs,
+            i.classes.join(", "),
+            pct(Some(c.test_area_accuracy)),
+            pct(c.test_area_accuracy_turned),
+            pct(c.test_soft_edge_accuracy),
+        ));
+    }
+    if rows.is_empty() {
+        out.push_str("no built-in models in this build\n");
+    }
+    print(&out)
+}
+
+/// Write to stdout; a reader that closed the pipe early (`met models | head`) is not an error.
+fn print(text: &str) -> Result<()> {
+    use std::io::Write;
+    match std::io::stdout().lock().write_all(text.as_bytes()) {
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
+        r => r.map_err(|e| Error::io("<stdout>", e)),
+    }
+}
+
+/// Write `models/<name>/` from a trained model directory (or run folder): config.json with
+/// `classes` renamed to `class_names` when given, the weights in f16 (half the size; the labels
+/// they give are checked against f32 in tests/builtin_models.rs), and `card`.
+pub fn export(model: &Path, class_names: Option<Vec<String>>, card: &Card, out: &Path) -> Result<()> {
+    let dir = checkpoint::resolve(model)?;
+    let mut info = checkpoint::read_info(&dir)?;
+    if let Some(names) = class_names {
+        if names.len() != info.classes.len() {
+            return Err(Error::invalid(format!(
+                "{} class names for a model with {} classes",
+                names.len(),
+                info.classes.len()
+            )));
+        }
+        info.classes = names;
+    }
+    let weights = dir.join(checkpoint::WEIGHTS_FILE);
+    let tensors = checkpoint::read_tensors(&weights, &Device::Cpu)?;
+    let half: Vec<(String, candle_core::Tensor)> = tensors
+        .into_iter()
+        .map(|(k, t)| Ok((k, t.to_dtype(candle_core::DType::F16)?)))
+        .collect::<Result<_>>()?;
+    std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
+    crate::atomic::write_json(&out.join(checkpoint::CONFIG_FILE), &info)?;
+    crate::atomic::write_bytes(
+        &out.join(checkpoint::WEIGHTS_FILE),
+        &checkpoint::tensors_to_bytes(&half)?,
+    )?;
+    crate::atomic::write_json(&out.join("card.json"), card)
+}
