@@ -38,6 +38,9 @@ struct Args {
     command: String,
     #[arg(long)]
     out: PathBuf,
+    /// Prepared data set: its test split checks that the f16 weights label as the f32 ones.
+    #[arg(long)]
+    data: PathBuf,
 }
 
 fn read(path: &PathBuf) -> anyhow::Result<serde_json::Value> {
@@ -60,10 +63,26 @@ fn main() -> anyhow::Result<()> {
         test_area_accuracy_turned: turned.and_then(|t| t["area_accuracy"].as_f64()),
         test_soft_edge_accuracy: eval["soft_edge_accuracy"].as_f64(),
         train_command: a.command,
+        f16_label_agreement: None,
     };
     let classes = a
         .classes
         .map(|c| c.split(',').map(|s| s.trim().to_string()).collect());
+    met::builtin::export(&a.run, classes.clone(), &card, &a.out)?;
+    // Compare the f16 model just written with the f32 one it came from, on the test split.
+    let device = candle_core::Device::Cpu;
+    let f32_model = met::checkpoint::load(&a.run, &device)?;
+    let f16_model = met::checkpoint::load(&a.out, &device)?;
+    let data = met::data::PreparedData::open(&a.data)?;
+    let samples = data.load_split("test")?;
+    let bundles: Vec<&met::bundle::Bundle> = samples.iter().map(|s| &s.bundle).collect();
+    let agreement = met::builtin::label_agreement(&f32_model, &f16_model, &bundles, &device)?;
+    eprintln!("f16 labels equal f32 labels on {:.4}% of test faces", 100.0 * agreement);
+    anyhow::ensure!(agreement >= 0.999, "f16 storage changes too many labels");
+    let card = met::builtin::Card {
+        f16_label_agreement: Some(agreement),
+        ..card
+    };
     met::builtin::export(&a.run, classes, &card, &a.out)?;
     eprintln!("wrote {}", a.out.display());
     Ok(())

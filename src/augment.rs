@@ -23,6 +23,9 @@ pub enum Rotation {
     /// the up direction carries meaning but the heading should not.
     #[default]
     Up,
+    /// One of the six signed coordinate axes as up, then a uniform heading about it: for sets
+    /// whose files mix up conventions (y-up, z-up, x-up scans), as human_seg does.
+    Axes,
     /// Uniform over SO(3): for sets whose meshes come in any orientation.
     So3,
 }
@@ -43,8 +46,9 @@ impl<'de> serde::Deserialize<'de> for Rotation {
                 "none" => Ok(Rotation::None),
                 "up" => Ok(Rotation::Up),
                 "so3" => Ok(Rotation::So3),
+                "axes" => Ok(Rotation::Axes),
                 other => Err(serde::de::Error::custom(format!(
-                    "unknown rotation `{other}` (none, up, so3)"
+                    "unknown rotation `{other}` (none, up, axes, so3)"
                 ))),
             },
         }
@@ -84,6 +88,20 @@ impl AugmentSettings {
             && self.translate == 0.0
             && !self.flip_eigenvectors
     }
+}
+
+/// Proper rotations taking the y axis to +y, -y, +x, -x, +z, -z (row-major).
+const AXIS_UP: [[[f32; 3]; 3]; 6] = [
+    [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+    [[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]],
+    [[0.0, 1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, 1.0]],
+    [[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]],
+    [[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]],
+    [[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]],
+];
+
+fn matmul(a: &[[f32; 3]; 3], b: &[[f32; 3]; 3]) -> [[f32; 3]; 3] {
+    [0, 1, 2].map(|i| [0, 1, 2].map(|j| (0..3).map(|k| a[i][k] * b[k][j]).sum()))
 }
 
 /// Rotation by `angle` radians about the y axis (row-major).
@@ -135,6 +153,10 @@ pub fn augment(bundle: &mut Bundle, settings: &AugmentSettings, rng: &mut impl R
     let rot = match settings.rotate {
         Rotation::So3 => random_rotation(rng),
         Rotation::Up => rotation_about_y(rng.random_range(0.0..std::f64::consts::TAU)),
+        Rotation::Axes => {
+            let heading = rotation_about_y(rng.random_range(0.0..std::f64::consts::TAU));
+            matmul(&AXIS_UP[rng.random_range(0..6)], &heading)
+        }
         Rotation::None => rotation_about_y(0.0),
     };
     let scale = if settings.max_scale > settings.min_scale {
@@ -305,6 +327,19 @@ mod tests {
             }
         }
         assert!(turned > 30, "only {turned} of 40 rows turned");
+    }
+
+    #[test]
+    fn axis_rotations_are_proper_and_reach_every_axis() {
+        for (i, m) in AXIS_UP.iter().enumerate() {
+            let det = m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
+                - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
+                + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0]);
+            assert_eq!(det, 1.0, "matrix {i}");
+        }
+        let ups: Vec<[f32; 3]> = AXIS_UP.iter().map(|m| apply(m, &[0.0, 1.0, 0.0])).collect();
+        let want = [[0., 1., 0.], [0., -1., 0.], [1., 0., 0.], [-1., 0., 0.], [0., 0., 1.], [0., 0., -1.]];
+        assert_eq!(ups, want);
     }
 
     #[test]

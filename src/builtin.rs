@@ -37,6 +37,9 @@ pub struct Card {
     pub test_soft_edge_accuracy: Option<f64>,
     /// The command that trained it (see results/run.sh).
     pub train_command: String,
+    /// Share of the test split's faces that get the same label from the f16 weights as from
+    /// the f32 weights they were made from.
+    pub f16_label_agreement: Option<f64>,
 }
 
 /// Every built-in model, sorted by name.
@@ -187,4 +190,27 @@ pub fn export(model: &Path, class_names: Option<Vec<String>>, card: &Card, out: 
         &checkpoint::tensors_to_bytes(&half)?,
     )?;
     crate::atomic::write_json(&out.join("card.json"), card)
+}
+
+/// Share of real faces (over all `bundles`) to which models `a` and `b` give the same label:
+/// the check that f16 storage does not change what a built-in model says.
+pub fn label_agreement(
+    a: &LoadedModel,
+    b: &LoadedModel,
+    bundles: &[&crate::bundle::Bundle],
+    device: &Device,
+) -> Result<f64> {
+    let (mut same, mut total) = (0usize, 0usize);
+    for bundle in bundles {
+        let batch = crate::model::Batch::from_bundles(&[*bundle], device)?;
+        let label = |m: &LoadedModel| -> Result<Vec<u32>> {
+            let logits = m.model.forward(&batch, m.info.attention, false)?;
+            Ok(crate::data::argmax_rows(&logits)?.remove(0))
+        };
+        let (la, lb) = (label(a)?, label(b)?);
+        let f = bundle.num_faces();
+        same += la[..f].iter().zip(&lb[..f]).filter(|(x, y)| x == y).count();
+        total += f;
+    }
+    Ok(same as f64 / total.max(1) as f64)
 }

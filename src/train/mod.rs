@@ -101,7 +101,8 @@ pub struct TrainArgs {
     /// Train on the meshes as prepared (no rotation, scaling, translation, sign flips).
     #[arg(long)]
     pub no_augment: bool,
-    /// Random rotation of each training mesh: none, about the up axis (y), or uniform SO(3).
+    /// Random rotation of each training mesh: none, about the up axis (y), a random signed
+    /// coordinate axis as up plus a heading (axes), or uniform SO(3).
     #[arg(long, value_enum, default_value_t)]
     pub rotate: Rotation,
     /// No random isotropic scaling (default: uniform in [0.8, 1.2]).
