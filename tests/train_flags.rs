@@ -1,0 +1,62 @@
+//! `met train` flags that a run keeps: --stop-at ends a run early as an interruption would,
+//! and --resume continues with the run's own batch size, micro-batch, lr, schedule and
+//! augmentation unless a flag overrides them.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+const MET: &str = env!("CARGO_BIN_EXE_met");
+
+fn met(args: &[&str]) {
+    let out = Command::new(MET)
+        .args(args)
+        .env("CANDLE_NUM_THREADS", "1")
+        .output()
+        .expect("run met");
+    assert!(
+        out.status.success(),
+        "met {args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+fn state(run: &Path) -> serde_json::Value {
+    let text = std::fs::read_to_string(run.join("last/state.json")).unwrap();
+    serde_json::from_str(&text).unwrap()
+}
+
+#[test]
+fn stop_at_then_resume_keeps_the_runs_settings() {
+    let tmp = tempfile::tempdir().unwrap();
+    let fixture = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("fixtures/vases_mini");
+    let data = tmp.path().join("data");
+    let run = tmp.path().join("run");
+    let (d, r) = (data.to_str().unwrap(), run.to_str().unwrap());
+    met(&["prep", fixture.to_str().unwrap(), "-o", d]);
+    met(&[
+        "train", "--data", d, "--out", r, "--epochs", "3", "--stop-at", "1", "--batch-size", "2",
+        "--micro-batch", "1", "--lr", "1e-3", "--weight-decay", "0.05", "--schedule", "cosine",
+        "--rotate", "axes", "--no-translate",
+    ]);
+    let s = state(&run);
+    assert_eq!(s["epoch"], 1);
+    // 4 training meshes, none held out at this size: 2 steps of 2.
+    let steps_per_epoch = s["step"].as_u64().unwrap();
+    assert_eq!(s["batch_size"], 2);
+    assert_eq!(s["micro_batch"], 1);
+    assert_eq!(s["optimizer"]["lr"], 1e-3);
+    assert_eq!(s["optimizer"]["weight_decay"], 0.05);
+    assert_eq!(s["schedule"], "cosine");
+    assert_eq!(s["augment"]["rotate"], "axes");
+    assert_eq!(s["augment"]["translate"], 0.0);
+
+    met(&["train", "--data", d, "--out", r, "--epochs", "3", "--resume"]);
+    let s2 = state(&run);
+    assert_eq!(s2["epoch"], 3);
+    assert_eq!(s2["step"].as_u64().unwrap(), 3 * steps_per_epoch);
+    for key in ["batch_size", "micro_batch", "optimizer", "schedule", "augment"] {
+        assert_eq!(s2[key], s[key], "{key} changed on resume");
+    }
+    let lines = std::fs::read_to_string(run.join("metrics.jsonl")).unwrap();
+    assert_eq!(lines.lines().count(), 3);
+}
