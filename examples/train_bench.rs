@@ -111,8 +111,7 @@ fn main() -> anyhow::Result<()> {
     }
 
     // A test mesh subdivided three times.
-    let manifest: met::prep::Manifest =
-        serde_json::from_str(&std::fs::read_to_string(prepared.join("manifest.json"))?)?;
+    let manifest = met::prep::Manifest::load(&prepared.join(met::prep::MANIFEST_FILE))?;
     let first = manifest.splits["test"][0].clone();
     let source = met::bundle::Bundle::load(&prepared.join(first))?
         .meta

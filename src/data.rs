@@ -3,13 +3,11 @@
 
 use crate::bundle::Bundle;
 use crate::error::{Error, Result};
-use crate::prep::Manifest;
+use crate::prep::{Manifest, MANIFEST_FILE};
 use candle_core::{Device, Tensor};
 use rand::seq::SliceRandom;
 use rand::SeedableRng;
 use std::path::{Path, PathBuf};
-
-pub const MANIFEST_FILE: &str = "manifest.json";
 
 /// A prepared folder and its manifest.
 #[derive(Debug, Clone)]
@@ -45,18 +43,7 @@ impl PreparedData {
             ));
         }
         let path = dir.join(MANIFEST_FILE);
-        let text = std::fs::read_to_string(&path).map_err(|e| match e.kind() {
-            std::io::ErrorKind::NotFound => Error::input(
-                &path,
-                "not found: not a prepared data folder (make it with `met prep`)",
-            ),
-            _ => Error::io(&path, e),
-        })?;
-        let manifest: Manifest = serde_json::from_str(&text)
-            .map_err(|e| Error::input(&path, format!("not a valid met manifest: {e}")))?;
-        if manifest.format != "met-manifest" {
-            return Err(Error::input(&path, "format is not `met-manifest`"));
-        }
+        let manifest = Manifest::load(&path)?;
         if manifest.classes.is_empty() {
             return Err(Error::input(&path, "the manifest lists no classes"));
         }

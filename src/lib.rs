@@ -3,7 +3,8 @@
 //!
 //! The library is split by job: [`mesh`] reads, cleans and simplifies meshes; [`dataset`] finds
 //! labelled meshes in the supported layouts; [`features`] computes the per-face inputs of the
-//! model; [`bundle`] stores them; [`prep`] ties these into `met prep`; [`model`] is MeT itself;
+//! model; [`bundle`] stores them; [`prep`] runs one mesh through them (its `pipeline`) or a whole
+//! data set (`met prep`, writing the manifest that [`data`] reads); [`model`] is MeT itself;
 //! [`train`], [`eval`] and [`predict`] are the other subcommands. See `DESIGN.md` of the project
 //! for the contracts between them.
 

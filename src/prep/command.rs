@@ -1,5 +1,6 @@
 //! The `met prep` command: a whole data set, in parallel, with a manifest.
 
+use super::manifest::{Failure, Manifest, MANIFEST_FILE, MANIFEST_FORMAT, MANIFEST_VERSION};
 use super::{prepare_item, PrepSettings};
 use crate::dataset::{Dataset, Item};
 use crate::error::{Error, Result};
@@ -8,46 +9,6 @@ use std::collections::BTreeMap;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::time::{Instant, SystemTime};
-
-pub const MANIFEST_FORMAT: &str = "met-manifest";
-pub const MANIFEST_VERSION: u32 = 1;
-
-/// A mesh that failed to prepare, with the reason.
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct Failure {
-    pub source: String,
-    pub reason: String,
-}
-
-/// `<out>/manifest.json`.
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct Manifest {
-    /// Always "met-manifest".
-    pub format: String,
-    pub version: u32,
-    /// Data set layout detected ("meshcnn", "coseg", "generic").
-    pub layout: String,
-    /// Absolute path of the data set root that was prepared (for `.seseg` lookups in eval).
-    pub root: String,
-    /// Class names, index = 0-based label.
-    pub classes: Vec<String>,
-    pub settings: PrepSettings,
-    /// split name -> bundle paths relative to the output folder, sorted.
-    pub splits: BTreeMap<String, Vec<String>>,
-    pub failed: Vec<Failure>,
-}
-
-impl Manifest {
-    pub fn load(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-        let m: Manifest = serde_json::from_str(&text)
-            .map_err(|e| Error::input(path, format!("not a valid manifest: {e}")))?;
-        if m.format != MANIFEST_FORMAT {
-            return Err(Error::input(path, "not a met manifest"));
-        }
-        Ok(m)
-    }
-}
 
 /// Arguments of `met prep`.
 #[derive(Debug, Clone, clap::Args)]
@@ -106,7 +67,7 @@ pub fn run(args: &PrepArgs) -> Result<()> {
         return Err(Error::input(&args.dir, "data set holds no meshes"));
     }
     let root = std::fs::canonicalize(&ds.root).map_err(|e| Error::io(&ds.root, e))?;
-    let manifest_path = args.out.join("manifest.json");
+    let manifest_path = args.out.join(MANIFEST_FILE);
     // Bundles from an earlier run count as up to date only if made with the same settings
     // and the same class list.
     let previous = Manifest::load(&manifest_path).ok();
@@ -180,7 +141,7 @@ pub fn run(args: &PrepArgs) -> Result<()> {
     let (mut written, mut kept) = (0, 0);
     for (item, o) in ds.items.iter().zip(outcomes) {
         match o {
-            Outcome::Failed(reason) => failed.push(super::Failure {
+            Outcome::Failed(reason) => failed.push(Failure {
                 source: item.source.clone(),
                 reason,
             }),

@@ -1,72 +1,16 @@
-//! `met prep`: labelled meshes in, bundles and a manifest out.
-//!
-//! Per mesh: load -> triangulate -> clean -> simplify when over the limits (labels follow by
-//! [`crate::mesh::transfer`]'s rule) -> [`crate::features::compute`] -> padded [`Bundle`].
+//! The per-mesh pipeline, shared by `met prep` (labelled data set items) and `met predict`
+//! (one unlabelled file): load -> triangulate -> clean -> simplify when over the limits (labels
+//! follow by [`crate::mesh::transfer`]'s rule) -> [`crate::features::compute`] -> padded
+//! [`Bundle`].
 
+use super::PrepSettings;
 use crate::bundle::{Bundle, BundleMeta, VERSION};
 use crate::dataset::{Dataset, Item};
 use crate::error::{Error, Result};
-use crate::features::{FeatureSettings, Features};
+use crate::features::Features;
 use crate::mesh::transfer::{transfer_labels, FaceLocator};
 use crate::mesh::{self, clean, InputMesh, Mesh};
 use std::path::Path;
-
-/// Settings of the whole prep pipeline; stored in `manifest.json` and in a model's
-/// `config.json`, so that `met predict` prepares a new mesh exactly as training data was.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct PrepSettings {
-    /// Simplify meshes with more vertices than this.
-    pub max_vertices: usize,
-    /// Simplify meshes with more faces than this.
-    pub max_faces: usize,
-    /// N, the padded size of every bundle (>= max_faces).
-    pub pad_to: usize,
-    pub eigenvectors: usize,
-    pub lambda: f64,
-}
-
-impl Default for PrepSettings {
-    fn default() -> Self {
-        Self {
-            max_vertices: 1200,
-            max_faces: 2412,
-            pad_to: 2412,
-            eigenvectors: 16,
-            lambda: 8.0,
-        }
-    }
-}
-
-impl PrepSettings {
-    /// Reject settings no mesh could be prepared with.
-    pub fn check(&self) -> Result<()> {
-        if self.pad_to < self.max_faces {
-            return Err(Error::invalid(format!(
-                "padded size {} is smaller than max faces {}",
-                self.pad_to, self.max_faces
-            )));
-        }
-        if self.max_faces < 1 || self.max_vertices < 3 {
-            return Err(Error::invalid(
-                "max faces must be >= 1 and max vertices >= 3",
-            ));
-        }
-        if !(self.lambda.is_finite() && self.lambda > 0.0) {
-            return Err(Error::invalid(format!(
-                "lambda must be positive, got {}",
-                self.lambda
-            )));
-        }
-        Ok(())
-    }
-
-    pub fn features(&self) -> FeatureSettings {
-        FeatureSettings {
-            eigenvectors: self.eigenvectors,
-            lambda: self.lambda,
-        }
-    }
-}
 
 /// One mesh run through the whole pipeline, with the map back to its input faces.
 #[derive(Debug, Clone)]
@@ -195,8 +139,8 @@ fn polygon_centroid(input: &InputMesh, p: usize) -> [f64; 3] {
     let f = &input.faces[p];
     let mut c = [0.0; 3];
     for &v in f {
-        for k in 0..3 {
-            c[k] += input.vertices[v as usize][k] / f.len() as f64;
+        for (ck, x) in c.iter_mut().zip(input.vertices[v as usize]) {
+            *ck += x / f.len() as f64;
         }
     }
     c
@@ -288,6 +232,3 @@ pub fn prepare_item(ds: &Dataset, item: &Item, settings: &PrepSettings) -> Resul
         &item.split,
     )
 }
-
-mod run;
-pub use run::{run, Failure, Manifest, PrepArgs, MANIFEST_FORMAT, MANIFEST_VERSION};
