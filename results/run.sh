@@ -5,8 +5,8 @@
 #   results/run.sh [DATA] [WORK]     DATA: the MeshCNN sets (default ../shared/data)
 #                                    WORK: prepared data and run folders (default ./work)
 #
-# The training commands are the runs as they happened, interruptions included: chairs and
-# human were stopped, resumed once with the defaults of an earlier `met` (--lr 5e-5, batch 12:
+# The training commands are the runs as they happened, interruptions included: chairs was
+# stopped, resumed once with the defaults of an earlier `met` (--lr 5e-5, batch 12:
 # `--resume` did not yet keep the run's own values) and resumed again with the run's values.
 # `--stop-at` replays each stop exactly. Every choice (preset, rotation, lr, epochs) was fixed
 # before training or read off the validation split; the test split was scored once at the end.
@@ -33,17 +33,20 @@ train coseg_chairs --resume --epochs 20 --lr 5e-5 --batch-size 12 --micro-batch 
 train coseg_chairs --resume --epochs 18 --lr 5e-4 --batch-size 4 --micro-batch 2
 
 train coseg_vases "${base[@]}" --rotate up --epochs 15
+# Validation accuracy was still rising at epoch 15 (93.2%): 10 more epochs, cosine restarted.
+train coseg_vases --resume --epochs 25
 
 train coseg_aliens "${base[@]}" --rotate up --epochs 18
 
-train human_seg "${base[@]}" --rotate so3 --epochs 30 --stop-at 3
-train human_seg --resume --epochs 20 --lr 5e-5 --batch-size 12 --micro-batch 2 --stop-at 5
-train human_seg --resume --epochs 14 --lr 5e-4 --batch-size 4 --micro-batch 2
+# human_seg files use several up axes (y, z, SCAPE x): a random signed axis as up plus a
+# heading. (A first run with --rotate so3 reached 76.2% validation after 6 epochs against 86%
+# for this one at the same point, and was stopped: see README "Results".)
+train human_seg "${base[@]}" --rotate axes --epochs 12
 
-# Scores: the test split as it is, and every test mesh turned by a random angle about y.
-for set in coseg_chairs coseg_vases coseg_aliens human_seg; do
-  mkdir -p "results/$set"
-  "$MET" eval --data "$WORK/prep/$set" --model "$WORK/runs/$set" > "results/$set/eval.json"
-  "$MET" eval --data "$WORK/prep/$set" --model "$WORK/runs/$set" --turn > "results/$set/eval_turned.json"
-  cp "$WORK/runs/$set/metrics.jsonl" "results/$set/metrics.jsonl"
-done
+# Scores on the test split (as it is, and every test mesh turned by a random angle about y),
+# metrics.jsonl, and the built-in models (f16, checked against f32 on the test split).
+cargo build --release --example export_builtin
+results/export.sh coseg_chairs chairs "COSEG chairs (large set): back, seat, legs" back,seat,legs 18 "see results/run.sh (coseg_chairs)" "$WORK"
+results/export.sh coseg_vases vases "COSEG vases (large set): four parts, top to bottom" - 25 "see results/run.sh (coseg_vases)" "$WORK"
+results/export.sh coseg_aliens aliens "COSEG tele-aliens: four parts" - 18 "see results/run.sh (coseg_aliens)" "$WORK"
+results/export.sh human_seg human "Human bodies (Maron et al. 2017): eight parts" "head,hand,lower arm,upper arm,torso,upper leg,lower leg,foot" 12 "see results/run.sh (human_seg)" "$WORK"
