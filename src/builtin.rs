@@ -93,7 +93,9 @@ pub fn load_model(arg: &str, device: &Device) -> Result<LoadedModel> {
         return b.load(device);
     }
     let path = Path::new(arg);
-    if !path.exists() {
+    // A bare word that names nothing was meant as a built-in name; anything with a path
+    // separator is a directory, and a missing one gets the directory error.
+    if !path.exists() && path.components().count() == 1 {
         return Err(Error::invalid(format!(
             "unknown model `{arg}`: not a directory, nor a built-in model ({}; `met models` lists them)",
             names()
