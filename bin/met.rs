@@ -22,8 +22,10 @@ enum Command {
     Train(met::train::TrainArgs),
     /// Score a trained model on prepared bundles.
     Eval(met::eval::EvalArgs),
-    /// Label every face of a mesh (OBJ, PLY or OFF) with a built-in or trained model.
+    /// Label every face of meshes (OBJ, PLY, OFF, STL, glTF) with a built-in or trained model.
     Predict(met::predict::PredictArgs),
+    /// Draw a training run's loss and accuracy curves (PNG or SVG).
+    Plot(met::plot::PlotArgs),
     /// List the built-in models: classes, training data, preset, test accuracy.
     Models(met::builtin::ModelsArgs),
 }
@@ -36,6 +38,7 @@ fn main() -> anyhow::Result<()> {
         Command::Train(a) => met::train::run(a),
         Command::Eval(a) => met::eval::run(a),
         Command::Predict(a) => met::predict::run(a),
+        Command::Plot(a) => met::plot::run(a),
         Command::Models(a) => met::builtin::run(a),
     };
     if let Err(e) = result {

@@ -103,22 +103,66 @@ pub struct Dataset {
 const LAYOUTS_EXPECTED: &str = "expected one of: MeshCNN (train/*.obj, test/*.obj, seg/*.eseg), \
 COSEG (shapes/*.off + gt/*.seg), generic (<split>/<stem>.obj|ply|off + <stem>.txt|json labels)";
 
+/// What a folder given to `met prep` holds: one data set, or several side by side (MeshCNN's
+/// download: `coseg_aliens/ coseg_chairs/ coseg_vases/`; the original COSEG release: `chairs/
+/// vases/ tele-aliens/`), each a MeshCNN or COSEG folder of its own.
+#[derive(Debug, Clone)]
+pub enum Contents {
+    One(Dataset),
+    /// (set name = folder name, its folder), sorted by name.
+    Several(Vec<(String, PathBuf)>),
+}
+
+impl Contents {
+    /// Detect what `root` holds. Several sets: two or more MeshCNN or COSEG subfolders, or a
+    /// single MeshCNN one (a single COSEG subfolder is that set, as [`Dataset::open`] reads it).
+    pub fn open(root: &Path) -> Result<Self> {
+        if !root.is_dir() {
+            return Err(Error::input(root, "not a folder"));
+        }
+        if Layout::of_root(root).is_some() {
+            return Dataset::open(root).map(Contents::One);
+        }
+        let sets: Vec<(String, PathBuf, Layout)> = subdirs(root)?
+            .into_iter()
+            .filter_map(|d| Layout::of_root(&d).map(|l| (file_name(&d), d, l)))
+            .collect();
+        match sets.as_slice() {
+            [] | [(_, _, Layout::Coseg)] => Dataset::open(root).map(Contents::One),
+            _ => Ok(Contents::Several(
+                sets.into_iter().map(|(n, d, _)| (n, d)).collect(),
+            )),
+        }
+    }
+}
+
+impl Layout {
+    /// The layout of a folder that is itself a MeshCNN or COSEG data set root.
+    pub fn of_root(dir: &Path) -> Option<Layout> {
+        if dir.join("seg").is_dir() && (dir.join("train").is_dir() || dir.join("test").is_dir()) {
+            Some(Layout::MeshCnn)
+        } else if dir.join("shapes").is_dir() && dir.join("gt").is_dir() {
+            Some(Layout::Coseg)
+        } else {
+            None
+        }
+    }
+}
+
 impl Dataset {
     /// Detect the layout of `root` and list its meshes.
     pub fn open(root: &Path) -> Result<Self> {
         if !root.is_dir() {
             return Err(Error::input(root, "not a folder"));
         }
-        if root.join("seg").is_dir() && (root.join("train").is_dir() || root.join("test").is_dir())
-        {
-            return Self::open_meshcnn(root);
-        }
-        if root.join("shapes").is_dir() && root.join("gt").is_dir() {
-            return Self::open_coseg(root, root);
+        match Layout::of_root(root) {
+            Some(Layout::MeshCnn) => return Self::open_meshcnn(root),
+            Some(_) => return Self::open_coseg(root, root),
+            None => {}
         }
         let coseg_sets: Vec<PathBuf> = subdirs(root)?
             .into_iter()
-            .filter(|d| d.join("shapes").is_dir() && d.join("gt").is_dir())
+            .filter(|d| Layout::of_root(d) == Some(Layout::Coseg))
             .collect();
         match coseg_sets.len() {
             0 => {}
@@ -128,7 +172,8 @@ impl Dataset {
                 return Err(Error::input(
                     root,
                     format!(
-                        "holds several COSEG sets ({}): prepare one at a time",
+                        "holds several COSEG sets ({}): `met prep` prepares each into its own \
+                         folder; `Dataset::open` reads one",
                         names.join(", ")
                     ),
                 ));

@@ -9,7 +9,7 @@ use crate::error::{Error, Result};
 use crate::metrics::{self, MeshPrediction, Metrics, Summary};
 use crate::model::{Attention, Batch, MeT};
 use candle_core::Device;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// Arguments of `met eval`.
 #[derive(Debug, Clone, clap::Args)]
@@ -40,6 +40,9 @@ pub struct EvalArgs {
     /// Seed of the --turn angles (mesh i of the split gets the i-th angle).
     #[arg(long, default_value_t = 0)]
     pub turn_seed: u64,
+    /// Also draw the confusion matrix (rows: truth, columns: predicted) as a PNG (or .svg).
+    #[arg(long, value_name = "FILE")]
+    pub confusion_png: Option<PathBuf>,
 }
 
 /// Scores of one mesh.
@@ -169,8 +172,30 @@ fn bundle_faces(b: &Bundle) -> Vec<[u32; 3]> {
 
 /// Run `met eval`.
 pub fn run(args: &EvalArgs) -> Result<()> {
+    if let Some(p) = &args.confusion_png {
+        crate::plot::picture_kind(p)?; // refuse a bad name before the work
+    }
     let report = evaluate(args)?;
     eprint!("{}", table(&report));
+    if let Some(path) = &args.confusion_png {
+        let c = report.classes.len() as u32;
+        let size = ((190 + 92 * c).max(640), (110 + 92 * c).max(400));
+        let data = Path::new(&report.data)
+            .file_name()
+            .map(|n| n.to_string_lossy());
+        let title = format!(
+            "{} on {} ({})",
+            report.model,
+            data.unwrap_or_default(),
+            report.split
+        );
+        let picture = crate::plot::Confusion {
+            classes: &report.classes,
+            counts: &report.summary.confusion,
+            title: &title,
+        };
+        crate::plot::draw(path, size, &picture)?;
+    }
     let json = serde_json::to_string_pretty(&report).map_err(|e| Error::invalid(e.to_string()))?;
     println!("{json}");
     Ok(())

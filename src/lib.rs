@@ -5,7 +5,8 @@
 //! labelled meshes in the supported layouts; [`features`] computes the per-face inputs of the
 //! model; [`bundle`] stores them; [`prep`] runs one mesh through them (its `pipeline`) or a whole
 //! data set (`met prep`, writing the manifest that [`data`] reads); [`model`] is MeT itself;
-//! [`train`], [`eval`] and [`predict`] are the other subcommands. See `DESIGN.md` of the project
+//! [`train`], [`eval`] and [`predict`] are the other subcommands; [`output`] writes what a person
+//! opens (GLB, OBJ, PLY, PNG renders) and [`plot`] draws training curves. See `DESIGN.md` of the project
 //! for the contracts between them.
 
 pub mod atomic;
@@ -22,6 +23,8 @@ pub mod inspect;
 pub mod mesh;
 pub mod metrics;
 pub mod model;
+pub mod output;
+pub mod plot;
 pub mod predict;
 pub mod prep;
 pub mod train;

@@ -2,19 +2,29 @@
 //! the prep settings stored in the model's `config.json` (cleaned, simplified when larger than
 //! the model's input, featurised), labelled by the model, and the labels are carried back to
 //! every INPUT face through the prep's face map.
+//!
+//! One mesh: `-o` is labels.json and each of `--glb --obj --ply --png --format` names a file (or,
+//! given bare, is written beside labels.json). Several meshes or a folder: `-o` is a folder that
+//! gets `<stem>.labels.json` and the asked-for files of every mesh, labelled in parallel with the
+//! model loaded once, and `summary.json`; one failed mesh fails the command (exit status 1)
+//! after every other mesh is written.
 
 use crate::bundle::Bundle;
-use crate::checkpoint::DeviceArg;
+use crate::checkpoint::{DeviceArg, LoadedModel};
 use crate::error::{Error, Result};
 use crate::mesh::InputMesh;
 use crate::model::{Attention, Batch};
+use crate::output::{self, txt::TextFormat, ColorMode, Labelled, LegendEntry};
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 /// Arguments of `met predict`.
 #[derive(Debug, Clone, clap::Args)]
 pub struct PredictArgs {
-    /// Mesh to label (OBJ, PLY or OFF; any size, triangles or polygons).
-    pub mesh: PathBuf,
+    /// Meshes to label (OBJ, PLY, OFF, STL, glTF/GLB; any size, triangles or polygons), or
+    /// folders of them.
+    #[arg(required = true, value_name = "MESH|DIR")]
+    pub meshes: Vec<PathBuf>,
     /// A built-in model's name (`met models` lists them), a model directory, or a run folder
     /// (its `best/` model is used).
     #[arg(long, default_value = crate::builtin::DEFAULT_MODEL)]
@@ -23,12 +33,31 @@ pub struct PredictArgs {
     /// frame the built-in models were trained in before labelling it.
     #[arg(long, value_enum, default_value_t)]
     pub up: UpAxis,
-    /// Where to write labels.json (one 0-based label per input face, and the class names).
+    /// One mesh: where to write labels.json (one 0-based label per input face, the class
+    /// names and colours). Several meshes or a folder: the output folder.
     #[arg(short = 'o', long)]
     pub output: PathBuf,
-    /// Also write the input mesh as a PLY with one colour per face.
-    #[arg(long)]
-    pub ply: Option<PathBuf>,
+    /// Also write the labelled mesh as GLB, one material per class (Blender, three.js, web
+    /// viewers). FILE only for a single mesh; bare, beside labels.json.
+    #[arg(long, value_name = "FILE", num_args = 0..=1)]
+    pub glb: Option<Option<PathBuf>>,
+    /// Also write OBJ + MTL, a `usemtl` per class, faces in input order.
+    #[arg(long, value_name = "FILE", num_args = 0..=1)]
+    pub obj: Option<Option<PathBuf>>,
+    /// Also write a PLY with the class colours (see --colors).
+    #[arg(long, value_name = "FILE", num_args = 0..=1)]
+    pub ply: Option<Option<PathBuf>>,
+    /// Where the PLY carries the colours: on the faces, or on (split) vertices for viewers
+    /// that read only vertex colours.
+    #[arg(long, value_enum, default_value_t)]
+    pub colors: ColorMode,
+    /// Also render a PNG: four views in the class colours, with a legend.
+    #[arg(long, value_name = "FILE", num_args = 0..=1)]
+    pub png: Option<Option<PathBuf>>,
+    /// Also write one label per input face per line: txt 0-based, seg 1-based (COSEG),
+    /// beside labels.json as <stem>.txt / <stem>.seg.
+    #[arg(long, value_enum)]
+    pub format: Option<TextFormat>,
     /// Add per-face class probabilities to labels.json.
     #[arg(long)]
     pub probabilities: bool,
@@ -38,6 +67,9 @@ pub struct PredictArgs {
     /// Where to compute.
     #[arg(long, value_enum, default_value_t)]
     pub device: DeviceArg,
+    /// Meshes labelled at once with several meshes (default: every core).
+    #[arg(short, long)]
+    pub jobs: Option<usize>,
 }
 
 /// `--up`: which axis of the file points up.
@@ -76,32 +108,89 @@ pub struct Labels {
     /// One 0-based class per input face, in file order.
     pub labels: Vec<u32>,
     pub classes: Vec<String>,
+    /// The colour of each class in every file `met predict` writes, in class order.
+    #[serde(default)]
+    pub legend: Vec<LegendEntry>,
     /// probabilities: [input faces][classes], when asked for.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub probabilities: Option<Vec<Vec<f32>>>,
 }
 
-/// Label a mesh file; returns the labels and the mesh as read.
-pub fn predict_file(args: &PredictArgs) -> Result<(Labels, InputMesh)> {
-    let device = args.device.device()?;
-    let loaded = crate::builtin::load_model(&args.model, &device)?;
-    let info = &loaded.info;
-    let input = crate::mesh::load(&args.mesh)?;
-    let mut prepared = crate::prep::prepare_mesh(
-        args.up.to_y_up(&input),
-        None,
-        &info.prep,
-        &args.mesh,
-        &mesh_name(&args.mesh),
-        "predict",
-    )?;
-    // Outputs show the mesh in its own frame.
-    prepared.input = input;
-    let bundle = &prepared.bundle;
-    info.check_fits(bundle, &args.mesh)?;
-    let f = bundle.num_faces();
-    let attention = args.attention.unwrap_or(info.attention);
-    let probs = face_probabilities(&loaded.model, bundle, attention, &device)?;
+/// A loaded model and the settings every mesh is labelled with.
+pub struct Predictor {
+    loaded: LoadedModel,
+    device: candle_core::Device,
+    up: UpAxis,
+    attention: Option<Attention>,
+    probabilities: bool,
+}
+
+impl Predictor {
+    /// Load the model of `args`.
+    pub fn new(args: &PredictArgs) -> Result<Self> {
+        let device = args.device.device()?;
+        let loaded = crate::builtin::load_model(&args.model, &device)?;
+        Ok(Self {
+            loaded,
+            device,
+            up: args.up,
+            attention: args.attention,
+            probabilities: args.probabilities,
+        })
+    }
+
+    pub fn classes(&self) -> &[String] {
+        &self.loaded.info.classes
+    }
+
+    /// Where the model came from (its directory or `built-in model NAME`).
+    pub fn origin(&self) -> &str {
+        &self.loaded.origin
+    }
+
+    /// Label a mesh file; returns the labels and the mesh as read.
+    pub fn predict(&self, path: &Path) -> Result<(Labels, InputMesh)> {
+        let input = crate::mesh::load(path)?;
+        self.predict_mesh(input, path)
+    }
+
+    /// Label a loaded mesh; `path` names it in errors.
+    pub fn predict_mesh(&self, input: InputMesh, path: &Path) -> Result<(Labels, InputMesh)> {
+        let info = &self.loaded.info;
+        let mut prepared = crate::prep::prepare_mesh(
+            self.up.to_y_up(&input),
+            None,
+            &info.prep,
+            path,
+            &mesh_name(path),
+            "predict",
+        )?;
+        // Outputs show the mesh in its own frame.
+        prepared.input = input;
+        let bundle = &prepared.bundle;
+        info.check_fits(bundle, path)?;
+        let attention = self.attention.unwrap_or(info.attention);
+        let probs = face_probabilities(&self.loaded.model, bundle, attention, &self.device)?;
+        let labels = input_labels(&probs, &prepared, path, self.probabilities)?;
+        Ok((
+            Labels {
+                legend: output::legend(&info.classes),
+                classes: info.classes.clone(),
+                ..labels
+            },
+            prepared.input,
+        ))
+    }
+}
+
+/// Labels of the input faces from the per-row probabilities ([N][C]) of a prepared mesh.
+fn input_labels(
+    probs: &[Vec<f32>],
+    prepared: &crate::prep::PreparedMesh,
+    path: &Path,
+    with_probabilities: bool,
+) -> Result<Labels> {
+    let f = prepared.bundle.num_faces();
     let best: Vec<u32> = probs[..f]
         .iter()
         .map(|p| {
@@ -117,7 +206,7 @@ pub fn predict_file(args: &PredictArgs) -> Result<(Labels, InputMesh)> {
     let n_in = prepared.input.faces.len();
     if prepared.input_to_face.len() != n_in {
         return Err(Error::input(
-            &args.mesh,
+            path,
             format!(
                 "prep mapped {} of {n_in} input faces",
                 prepared.input_to_face.len()
@@ -129,27 +218,25 @@ pub fn predict_file(args: &PredictArgs) -> Result<(Labels, InputMesh)> {
         let j = j as usize;
         if j >= f {
             return Err(Error::input(
-                &args.mesh,
+                path,
                 format!("prep mapped an input face to face {j} of {f}"),
             ));
         }
         labels.push(best[j]);
     }
-    let probabilities = args.probabilities.then(|| {
+    let probabilities = with_probabilities.then(|| {
         prepared
             .input_to_face
             .iter()
             .map(|&j| probs[j as usize].clone())
             .collect()
     });
-    Ok((
-        Labels {
-            labels,
-            classes: info.classes.clone(),
-            probabilities,
-        },
-        prepared.input,
-    ))
+    Ok(Labels {
+        labels,
+        classes: Vec::new(),
+        legend: Vec::new(),
+        probabilities,
+    })
 }
 
 /// probabilities: [N][C] softmax of the model's logits for one bundle.
@@ -165,125 +252,295 @@ fn face_probabilities(
     Ok(probs.to_vec2::<f32>()?)
 }
 
+/// The files written for one mesh.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Targets {
+    pub labels: PathBuf,
+    pub glb: Option<PathBuf>,
+    pub obj: Option<PathBuf>,
+    pub ply: Option<(PathBuf, ColorMode)>,
+    pub png: Option<PathBuf>,
+    pub text: Option<(PathBuf, TextFormat)>,
+}
+
+impl Targets {
+    /// The files of mesh `stem` in `dir` (`<stem>.labels.json`, `<stem>.glb`, ...); the names
+    /// given with the flags are refused here (`several` says why).
+    fn in_dir(dir: &Path, stem: &str, args: &PredictArgs, several: bool) -> Result<Self> {
+        let pick =
+            |flag: &str, given: &Option<Option<PathBuf>>, ext: &str| -> Result<Option<PathBuf>> {
+                match given {
+                    None => Ok(None),
+                    Some(None) => Ok(Some(dir.join(format!("{stem}.{ext}")))),
+                    Some(Some(p)) if !several => Ok(Some(p.clone())),
+                    Some(Some(p)) => Err(Error::invalid(format!(
+                        "--{flag} {}: with several meshes give --{flag} without a file name (each \
+                     mesh gets <OUT>/<stem>.{ext})",
+                        p.display()
+                    ))),
+                }
+            };
+        Ok(Self {
+            labels: dir.join(format!("{stem}.labels.json")),
+            glb: pick("glb", &args.glb, "glb")?,
+            obj: pick("obj", &args.obj, "obj")?,
+            ply: pick("ply", &args.ply, "ply")?.map(|p| (p, args.colors)),
+            png: pick("png", &args.png, "png")?,
+            text: args
+                .format
+                .map(|f| (dir.join(format!("{stem}.{}", f.extension())), f)),
+        })
+    }
+
+    /// A single mesh: labels.json at `-o`, bare flags beside it named after the mesh.
+    fn single(args: &PredictArgs, mesh: &Path) -> Result<Self> {
+        let dir = match args.output.parent() {
+            Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+            _ => PathBuf::from("."),
+        };
+        let mut t = Self::in_dir(&dir, &file_stem(mesh), args, false)?;
+        t.labels = args.output.clone();
+        Ok(t)
+    }
+}
+
+/// Write labels.json and every asked-for file of one labelled mesh; returns the paths written.
+pub fn write_outputs(
+    t: &Targets,
+    labels: &Labels,
+    input: &InputMesh,
+    up: UpAxis,
+    name: &str,
+) -> Result<Vec<PathBuf>> {
+    let m = Labelled::new(input, &labels.labels, &labels.classes, &t.labels)?;
+    crate::atomic::write_json(&t.labels, labels)?;
+    let mut written = vec![t.labels.clone()];
+    if let Some(p) = &t.glb {
+        output::glb::write(p, &m, name)?;
+        written.push(p.clone());
+    }
+    if let Some(p) = &t.obj {
+        output::obj::write(p, &m)?;
+        written.extend([p.clone(), p.with_extension("mtl")]);
+    }
+    if let Some((p, colors)) = &t.ply {
+        output::ply::write(p, &m, *colors)?;
+        written.push(p.clone());
+    }
+    if let Some(p) = &t.png {
+        // The views assume y up; turn a z-up file for the picture only.
+        let upright = up.to_y_up(input);
+        let m = Labelled {
+            mesh: &upright,
+            ..m
+        };
+        output::png::write(p, &m, name)?;
+        written.push(p.clone());
+    }
+    if let Some((p, f)) = &t.text {
+        output::txt::write(p, &labels.labels, *f)?;
+        written.push(p.clone());
+    }
+    Ok(written)
+}
+
+fn file_stem(p: &Path) -> String {
+    p.file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "mesh".into())
+}
+
 /// Run `met predict`.
 pub fn run(args: &PredictArgs) -> Result<()> {
-    let t0 = std::time::Instant::now();
-    let (labels, input) = predict_file(args)?;
-    crate::atomic::write_json(&args.output, &labels)?;
-    if let Some(ply) = &args.ply {
-        write_colored_ply(ply, &input, &labels.labels)?;
+    match args.meshes.as_slice() {
+        [one] if !one.is_dir() => run_one(args, one),
+        _ => run_many(args),
     }
+}
+
+fn run_one(args: &PredictArgs, mesh: &Path) -> Result<()> {
+    let t0 = std::time::Instant::now();
+    let targets = Targets::single(args, mesh)?;
+    let predictor = Predictor::new(args)?;
+    let (labels, input) = predictor.predict(mesh)?;
+    let written = write_outputs(&targets, &labels, &input, args.up, &file_stem(mesh))?;
     eprintln!(
         "met: labelled {} faces of {} in {:.2} s -> {}",
         labels.labels.len(),
-        args.mesh.display(),
+        mesh.display(),
         t0.elapsed().as_secs_f64(),
-        args.output.display()
+        written
+            .iter()
+            .map(|p| p.display().to_string())
+            .collect::<Vec<_>>()
+            .join(", ")
     );
     Ok(())
 }
 
-/// Distinct face colours, one per class (cycled beyond 20 classes): Tableau 10 and its light
-/// variants, which stay distinguishable side by side.
-pub const PALETTE: [[u8; 3]; 20] = [
-    [31, 119, 180],
-    [255, 127, 14],
-    [44, 160, 44],
-    [214, 39, 40],
-    [148, 103, 189],
-    [140, 86, 75],
-    [227, 119, 194],
-    [127, 127, 127],
-    [188, 189, 34],
-    [23, 190, 207],
-    [174, 199, 232],
-    [255, 187, 120],
-    [152, 223, 138],
-    [255, 152, 150],
-    [197, 176, 213],
-    [196, 156, 148],
-    [247, 182, 210],
-    [199, 199, 199],
-    [219, 219, 141],
-    [158, 218, 229],
-];
+/// One mesh's line of summary.json.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct MeshSummary {
+    pub mesh: String,
+    /// Input faces; absent when the mesh failed.
+    pub faces: Option<usize>,
+    pub seconds: f64,
+    /// histogram: [classes] input faces given each class
+    pub histogram: Vec<usize>,
+    pub outputs: Vec<String>,
+    pub error: Option<String>,
+}
 
-/// Write `mesh` as a binary PLY whose faces carry `red green blue` from their label.
-pub fn write_colored_ply(path: &Path, mesh: &InputMesh, labels: &[u32]) -> Result<()> {
-    use ply_rs_bw::ply::{
-        Addable, DefaultElement, ElementDef, Encoding, Ply, Property, PropertyDef, PropertyType,
-        ScalarType,
+/// `<OUT>/summary.json` of a folder run.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Summary {
+    pub model: String,
+    pub classes: Vec<String>,
+    pub legend: Vec<LegendEntry>,
+    pub meshes: usize,
+    pub failed: usize,
+    pub seconds: f64,
+    pub per_mesh: Vec<MeshSummary>,
+}
+
+pub const SUMMARY_FILE: &str = "summary.json";
+
+/// The meshes of the inputs: files as given, folders' mesh files sorted by name.
+fn collect_meshes(inputs: &[PathBuf]) -> Result<Vec<PathBuf>> {
+    let mut out = Vec::new();
+    for p in inputs {
+        if p.is_dir() {
+            let rd = std::fs::read_dir(p).map_err(|e| Error::io(p, e))?;
+            let mut found: Vec<PathBuf> = rd
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|f| f.is_file() && crate::mesh::is_mesh_file(f))
+                .collect();
+            if found.is_empty() {
+                return Err(Error::input(
+                    p,
+                    format!(
+                        "no mesh files ({}) in this folder",
+                        crate::mesh::EXTENSIONS.join(", ")
+                    ),
+                ));
+            }
+            found.sort();
+            out.extend(found);
+        } else {
+            out.push(p.clone());
+        }
+    }
+    Ok(out)
+}
+
+/// Output stems: the file stem, or the whole file name (dots as `_`) where two meshes share one.
+fn output_stems(meshes: &[PathBuf]) -> Vec<String> {
+    let stems: Vec<String> = meshes.iter().map(|m| file_stem(m)).collect();
+    let mut seen: BTreeMap<&str, usize> = BTreeMap::new();
+    for s in &stems {
+        *seen.entry(s).or_default() += 1;
+    }
+    meshes
+        .iter()
+        .zip(&stems)
+        .map(|(m, s)| {
+            if seen[s.as_str()] > 1 {
+                mesh_name(m).replace('.', "_")
+            } else {
+                s.clone()
+            }
+        })
+        .collect()
+}
+
+fn run_many(args: &PredictArgs) -> Result<()> {
+    use rayon::prelude::*;
+    let t0 = std::time::Instant::now();
+    let meshes = collect_meshes(&args.meshes)?;
+    if args.output.is_file() {
+        return Err(Error::input(
+            &args.output,
+            "is a file: with several meshes or a folder, -o names the output folder",
+        ));
+    }
+    let stems = output_stems(&meshes);
+    let targets = stems
+        .iter()
+        .map(|s| Targets::in_dir(&args.output, s, args, true))
+        .collect::<Result<Vec<_>>>()?;
+    std::fs::create_dir_all(&args.output).map_err(|e| Error::io(&args.output, e))?;
+    let predictor = Predictor::new(args)?;
+    let pb = crate::prep::command::progress(meshes.len());
+    let one = |(mesh, t): (&PathBuf, &Targets)| -> MeshSummary {
+        let start = std::time::Instant::now();
+        let result = predictor.predict(mesh).and_then(|(labels, input)| {
+            let written = write_outputs(t, &labels, &input, args.up, &file_stem(mesh))?;
+            Ok((labels, written))
+        });
+        let mut s = MeshSummary {
+            mesh: mesh.display().to_string(),
+            faces: None,
+            seconds: 0.0,
+            histogram: Vec::new(),
+            outputs: Vec::new(),
+            error: None,
+        };
+        match result {
+            Ok((labels, written)) => {
+                let mut h = vec![0; predictor.classes().len()];
+                for &l in &labels.labels {
+                    h[l as usize] += 1;
+                }
+                s.faces = Some(labels.labels.len());
+                s.histogram = h;
+                s.outputs = written.iter().map(|p| p.display().to_string()).collect();
+            }
+            Err(e) => {
+                pb.suspend(|| eprintln!("met: {e}"));
+                s.error = Some(e.to_string());
+            }
+        }
+        s.seconds = start.elapsed().as_secs_f64();
+        pb.inc(1);
+        s
     };
-    if labels.len() != mesh.faces.len() {
+    let work = || meshes.par_iter().zip(&targets).map(one).collect::<Vec<_>>();
+    let per_mesh = match args.jobs {
+        Some(j) => rayon::ThreadPoolBuilder::new()
+            .num_threads(j.max(1))
+            .build()
+            .map_err(|e| Error::invalid(format!("thread pool: {e}")))?
+            .install(work),
+        None => work(),
+    };
+    pb.finish_and_clear();
+    let failed = per_mesh.iter().filter(|m| m.error.is_some()).count();
+    let summary = Summary {
+        model: predictor.origin().to_string(),
+        classes: predictor.classes().to_vec(),
+        legend: output::legend(predictor.classes()),
+        meshes: meshes.len(),
+        failed,
+        seconds: t0.elapsed().as_secs_f64(),
+        per_mesh,
+    };
+    let path = args.output.join(SUMMARY_FILE);
+    crate::atomic::write_json(&path, &summary)?;
+    eprintln!(
+        "met predict: {} meshes, {} labelled, {failed} failed, {:.1} s -> {}",
+        meshes.len(),
+        meshes.len() - failed,
+        summary.seconds,
+        path.display()
+    );
+    if failed > 0 {
         return Err(Error::invalid(format!(
-            "{} labels for {} faces",
-            labels.len(),
-            mesh.faces.len()
+            "{failed} of {} meshes failed (listed in {})",
+            meshes.len(),
+            path.display()
         )));
     }
-    let mut ply = Ply::<DefaultElement>::new();
-    ply.header.encoding = Encoding::BinaryLittleEndian;
-    ply.header
-        .comments
-        .push("face colours = predicted classes (met predict)".into());
-    let mut vdef = ElementDef::new("vertex".into());
-    for c in ["x", "y", "z"] {
-        vdef.properties.add(PropertyDef::new(
-            c.into(),
-            PropertyType::Scalar(ScalarType::Double),
-        ));
-    }
-    ply.header.elements.add(vdef);
-    let mut fdef = ElementDef::new("face".into());
-    fdef.properties.add(PropertyDef::new(
-        "vertex_indices".into(),
-        PropertyType::List(ScalarType::UChar, ScalarType::Int),
-    ));
-    for c in ["red", "green", "blue"] {
-        fdef.properties.add(PropertyDef::new(
-            c.into(),
-            PropertyType::Scalar(ScalarType::UChar),
-        ));
-    }
-    ply.header.elements.add(fdef);
-    let vertices = mesh
-        .vertices
-        .iter()
-        .map(|v| {
-            let mut e = DefaultElement::new();
-            for (k, c) in ["x", "y", "z"].iter().zip(v) {
-                e.insert(k.to_string(), Property::Double(*c));
-            }
-            e
-        })
-        .collect();
-    ply.payload.insert("vertex".into(), vertices);
-    let mut faces = Vec::with_capacity(mesh.faces.len());
-    for (face, &l) in mesh.faces.iter().zip(labels) {
-        if face.len() > u8::MAX as usize {
-            return Err(Error::input(
-                path,
-                format!("a face with {} vertices does not fit PLY", face.len()),
-            ));
-        }
-        let rgb = PALETTE[l as usize % PALETTE.len()];
-        let mut e = DefaultElement::new();
-        e.insert(
-            "vertex_indices".into(),
-            Property::ListInt(face.iter().map(|&i| i as i32).collect()),
-        );
-        for (k, c) in ["red", "green", "blue"].iter().zip(rgb) {
-            e.insert(k.to_string(), Property::UChar(c));
-        }
-        faces.push(e);
-    }
-    ply.payload.insert("face".into(), faces);
-    crate::atomic::write_with(path, |mut w| {
-        ply_rs_bw::writer::Writer::new()
-            .write_ply(&mut w, &mut ply)
-            .map(|_| ())
-            .map_err(|e| Error::io(path, e))
-    })
+    Ok(())
 }
 
 #[cfg(test)]
@@ -291,32 +548,8 @@ mod tests {
     use super::*;
 
     #[test]
-    fn ply_has_one_colour_per_face() {
-        let dir = tempfile::tempdir().unwrap();
-        let p = dir.path().join("c.ply");
-        let mesh = InputMesh {
-            vertices: vec![
-                [0.0, 0.0, 0.0],
-                [1.0, 0.0, 0.0],
-                [0.0, 1.0, 0.0],
-                [1.0, 1.0, 0.5],
-            ],
-            faces: vec![vec![0, 1, 2], vec![2, 1, 3]],
-        };
-        write_colored_ply(&p, &mesh, &[0, 3]).unwrap();
-        let mut f = std::fs::File::open(&p).unwrap();
-        let ply = ply_rs_bw::parser::Parser::<ply_rs_bw::ply::DefaultElement>::new()
-            .read_ply(&mut f)
-            .unwrap();
-        let faces = &ply.payload["face"];
-        assert_eq!(faces.len(), 2);
-        assert_eq!(ply.payload["vertex"].len(), 4);
-        let red = |i: usize| match faces[i]["red"] {
-            ply_rs_bw::ply::Property::UChar(r) => r,
-            _ => panic!("red is not uchar"),
-        };
-        assert_eq!(red(0), PALETTE[0][0]);
-        assert_eq!(red(1), PALETTE[3][0]);
-        assert!(write_colored_ply(&p, &mesh, &[0]).is_err());
+    fn shared_stems_get_their_extension() {
+        let m = ["a/x.obj", "b/x.stl", "y.ply"].map(PathBuf::from);
+        assert_eq!(output_stems(&m), ["x_obj", "x_stl", "y"]);
     }
 }

@@ -200,7 +200,7 @@ fn prep_train_eval_predict_on_vases() {
             uchar(&face["green"]),
             uchar(&face["blue"]),
         ];
-        assert_eq!(rgb, met::predict::PALETTE[c.as_u64().unwrap() as usize]);
+        assert_eq!(rgb, met::output::PALETTE[c.as_u64().unwrap() as usize]);
     }
 
     // A mesh that fails to load: one line naming the file.

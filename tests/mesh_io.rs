@@ -190,5 +190,5 @@ fn bad_files_give_one_line_errors() {
     // not a mesh at all
     assert_bad(d, "garbage.ply", "hello\n", "ply");
     assert_bad(d, "garbage.off", "hello\n", "off");
-    assert_bad(d, "mesh.stl", "solid\n", "unknown mesh format");
+    assert_bad(d, "mesh.3ds", "MM", "unknown mesh format");
 }

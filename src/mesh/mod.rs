@@ -1,4 +1,4 @@
-//! Triangle meshes: loading (OBJ, PLY, OFF), cleaning, simplification, and carrying face data
+//! Triangle meshes: loading (OBJ, PLY, OFF, STL, glTF/GLB), cleaning, simplification, and carrying face data
 //! between a mesh and its simplified version.
 //!
 //! The path of a mesh through prep: [`load`] gives an [`InputMesh`] (polygons in file order),
@@ -7,10 +7,12 @@
 //! under the face and vertex limits, and [`transfer`] carries labels and face ids across.
 
 pub mod clean;
+pub mod gltf;
 pub mod obj;
 pub mod off;
 pub mod ply;
 pub mod simplify;
+pub mod stl;
 pub mod transfer;
 
 use crate::error::{Error, Result};
@@ -32,7 +34,7 @@ pub struct InputMesh {
 }
 
 /// Mesh file extensions `load` understands (lower case).
-pub const EXTENSIONS: [&str; 3] = ["obj", "ply", "off"];
+pub const EXTENSIONS: [&str; 6] = ["obj", "ply", "off", "stl", "gltf", "glb"];
 
 /// Whether `path` has one of the mesh [`EXTENSIONS`] (any case).
 pub fn is_mesh_file(path: &Path) -> bool {
@@ -41,7 +43,8 @@ pub fn is_mesh_file(path: &Path) -> bool {
         .is_some_and(|e| EXTENSIONS.contains(&e.to_ascii_lowercase().as_str()))
 }
 
-/// Read an OBJ, PLY (ascii or binary) or OFF file, chosen by extension, and check it: at least
+/// Read an OBJ, PLY (ascii or binary), OFF, STL (ascii or binary) or glTF (`.gltf`, `.glb`)
+/// file, chosen by extension, and check it: at least
 /// one face, every face with >= 3 vertices and in-range indices, finite coordinates.
 pub fn load(path: &Path) -> Result<InputMesh> {
     let ext = path
@@ -53,10 +56,12 @@ pub fn load(path: &Path) -> Result<InputMesh> {
         "obj" => obj::load(path)?,
         "ply" => ply::load(path)?,
         "off" => off::load(path)?,
+        "stl" => stl::load(path)?,
+        "gltf" | "glb" => gltf::load(path)?,
         _ => {
             return Err(Error::input(
                 path,
-                "unknown mesh format (expected .obj, .ply or .off)",
+                "unknown mesh format (expected .obj, .ply, .off, .stl, .gltf or .glb)",
             ))
         }
     };

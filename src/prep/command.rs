@@ -1,8 +1,9 @@
-//! The `met prep` command: a whole data set, in parallel, with a manifest.
+//! The `met prep` command: a whole data set (or several side by side), in parallel, with a
+//! manifest per set.
 
 use super::manifest::{Failure, Manifest, MANIFEST_FILE, MANIFEST_FORMAT, MANIFEST_VERSION};
 use super::{prepare_item, PrepSettings};
-use crate::dataset::{Dataset, Item};
+use crate::dataset::{Contents, Dataset, Item};
 use crate::error::{Error, Result};
 use rayon::prelude::*;
 use std::collections::BTreeMap;
@@ -13,7 +14,8 @@ use std::time::{Instant, SystemTime};
 /// Arguments of `met prep`.
 #[derive(Debug, Clone, clap::Args)]
 pub struct PrepArgs {
-    /// Data set folder (MeshCNN, COSEG or generic layout; detected automatically).
+    /// Data set folder (MeshCNN, COSEG or generic layout; detected automatically), or a folder
+    /// of several MeshCNN/COSEG sets side by side (each goes to <OUT>/<set>/).
     pub dir: PathBuf,
     /// Output folder: <OUT>/<split>/<stem>.safetensors and <OUT>/manifest.json.
     #[arg(short, long, default_value = "prepared")]
@@ -57,85 +59,130 @@ enum Outcome {
     Failed(String),
 }
 
-/// Run `met prep`.
+/// Run `met prep`: one data set into `--out`, or each of several side by side into
+/// `<out>/<set>/` with its own manifest, and `<out>/sets.json` naming each set's layout.
 pub fn run(args: &PrepArgs) -> Result<()> {
     let settings = args.settings();
     settings.check()?;
+    match Contents::open(&args.dir)? {
+        Contents::One(ds) => prepare_set(args, &ds, &args.out).and_then(|r| r.check()),
+        Contents::Several(sets) => run_sets(args, &sets),
+    }
+}
+
+/// What one prepared set came to.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct SetReport {
+    /// The set's folder name (empty for a single set).
+    pub name: String,
+    pub layout: String,
+    pub meshes: usize,
+    pub prepared: usize,
+    pub up_to_date: usize,
+    pub failed: usize,
+    pub manifest: PathBuf,
+    /// Why the whole set could not be prepared (its meshes are then not counted).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub error: Option<String>,
+}
+
+impl SetReport {
+    fn check(&self) -> Result<()> {
+        if self.failed > 0 {
+            return Err(Error::invalid(format!(
+                "{} of {} meshes failed (listed in {})",
+                self.failed,
+                self.meshes,
+                self.manifest.display()
+            )));
+        }
+        Ok(())
+    }
+}
+
+/// `<out>/sets.json`: the sets of a folder of several.
+pub const SETS_FILE: &str = "sets.json";
+
+fn run_sets(args: &PrepArgs, sets: &[(String, PathBuf)]) -> Result<()> {
     let start = Instant::now();
-    let ds = Dataset::open(&args.dir)?;
+    let names: Vec<&str> = sets.iter().map(|(n, _)| n.as_str()).collect();
+    println!(
+        "met prep: {} holds {} data sets: {}",
+        args.dir.display(),
+        sets.len(),
+        names.join(", ")
+    );
+    let mut reports = Vec::with_capacity(sets.len());
+    for (name, dir) in sets {
+        let out = args.out.join(name);
+        let report = Dataset::open(dir)
+            .and_then(|ds| prepare_set(args, &ds, &out))
+            .unwrap_or_else(|e| {
+                eprintln!("met: {e}");
+                SetReport {
+                    name: String::new(),
+                    layout: "-".into(),
+                    meshes: 0,
+                    prepared: 0,
+                    up_to_date: 0,
+                    failed: 0,
+                    manifest: out.join(MANIFEST_FILE),
+                    error: Some(e.to_string()),
+                }
+            });
+        reports.push(SetReport {
+            name: name.clone(),
+            ..report
+        });
+    }
+    let sets_path = args.out.join(SETS_FILE);
+    crate::atomic::write_json(&sets_path, &reports)?;
+    let sum = |f: fn(&SetReport) -> usize| reports.iter().map(f).sum::<usize>();
+    let broken = reports.iter().filter(|r| r.error.is_some()).count();
+    let layouts: Vec<String> = reports
+        .iter()
+        .map(|r| format!("{} ({})", r.name, r.layout))
+        .collect();
+    println!(
+        "met prep: {} sets [{}]: {} meshes, {} prepared, {} up to date, {} failed, {} sets \
+         unreadable, {:.1} s -> {}",
+        reports.len(),
+        layouts.join(", "),
+        sum(|r| r.meshes),
+        sum(|r| r.prepared),
+        sum(|r| r.up_to_date),
+        sum(|r| r.failed),
+        broken,
+        start.elapsed().as_secs_f64(),
+        sets_path.display()
+    );
+    if broken > 0 || sum(|r| r.failed) > 0 {
+        return Err(Error::invalid(format!(
+            "{} failed meshes and {broken} unreadable sets (listed in {})",
+            sum(|r| r.failed),
+            sets_path.display()
+        )));
+    }
+    Ok(())
+}
+
+/// Prepare one data set into `out` (bundles and manifest.json); failed meshes are listed in
+/// the manifest and counted in the report, not returned as an error.
+fn prepare_set(args: &PrepArgs, ds: &Dataset, out: &Path) -> Result<SetReport> {
+    let settings = args.settings();
+    let start = Instant::now();
     if ds.items.is_empty() {
-        return Err(Error::input(&args.dir, "data set holds no meshes"));
+        return Err(Error::input(&ds.root, "data set holds no meshes"));
     }
     let root = std::fs::canonicalize(&ds.root).map_err(|e| Error::io(&ds.root, e))?;
-    let manifest_path = args.out.join(MANIFEST_FILE);
+    let manifest_path = out.join(MANIFEST_FILE);
     // Bundles from an earlier run count as up to date only if made with the same settings
     // and the same class list.
-    let previous = Manifest::load(&manifest_path).ok();
     let reuse = !args.force
-        && previous.as_ref().is_some_and(|m| {
+        && Manifest::load(&manifest_path).is_ok_and(|m| {
             m.settings == settings && m.classes == ds.classes && m.layout == ds.layout.name()
         });
-
-    let bundle_rel = |item: &Item| format!("{}/{}.safetensors", item.split, item.stem);
-    let mut first_of: BTreeMap<String, &Item> = BTreeMap::new();
-    for item in &ds.items {
-        first_of.entry(bundle_rel(item)).or_insert(item);
-    }
-
-    let pb = if std::io::stderr().is_terminal() {
-        let pb = indicatif::ProgressBar::new(ds.items.len() as u64);
-        pb.set_style(
-            indicatif::ProgressStyle::with_template(
-                "{bar:40} {pos}/{len} meshes  {elapsed_precise} (eta {eta})",
-            )
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-        );
-        pb
-    } else {
-        indicatif::ProgressBar::hidden()
-    };
-
-    let work = || -> Vec<Outcome> {
-        ds.items
-            .par_iter()
-            .map(|item| {
-                let rel = bundle_rel(item);
-                let out = if !std::ptr::eq(first_of[&rel], item) {
-                    Outcome::Failed(format!(
-                        "{}: same bundle name {rel} as {}",
-                        item.mesh.display(),
-                        first_of[&rel].source
-                    ))
-                } else {
-                    let path = args.out.join(&rel);
-                    if reuse && up_to_date(&path, item) {
-                        Outcome::UpToDate
-                    } else {
-                        match prepare_item(&ds, item, &settings).and_then(|p| p.bundle.save(&path))
-                        {
-                            Ok(()) => Outcome::Written,
-                            Err(e) => Outcome::Failed(e.to_string()),
-                        }
-                    }
-                };
-                if let Outcome::Failed(msg) = &out {
-                    pb.suspend(|| eprintln!("met: {msg}"));
-                }
-                pb.inc(1);
-                out
-            })
-            .collect()
-    };
-    let outcomes = match args.jobs {
-        Some(j) => rayon::ThreadPoolBuilder::new()
-            .num_threads(j.max(1))
-            .build()
-            .map_err(|e| Error::invalid(format!("thread pool: {e}")))?
-            .install(work),
-        None => work(),
-    };
-    pb.finish_and_clear();
-
+    let outcomes = prepare_items(args, ds, out, reuse)?;
     let mut splits: BTreeMap<String, Vec<String>> = BTreeMap::new();
     let mut failed = Vec::new();
     let (mut written, mut kept) = (0, 0);
@@ -151,10 +198,8 @@ pub fn run(args: &PrepArgs) -> Result<()> {
                 } else {
                     kept += 1;
                 }
-                splits
-                    .entry(item.split.clone())
-                    .or_default()
-                    .push(bundle_rel(item));
+                let list = splits.entry(item.split.clone()).or_default();
+                list.push(bundle_rel(item));
             }
         }
     }
@@ -187,15 +232,82 @@ pub fn run(args: &PrepArgs) -> Result<()> {
         start.elapsed().as_secs_f64(),
         manifest_path.display()
     );
-    if !manifest.failed.is_empty() {
-        return Err(Error::invalid(format!(
-            "{} of {} meshes failed (listed in {})",
-            manifest.failed.len(),
-            ds.items.len(),
-            manifest_path.display()
-        )));
+    Ok(SetReport {
+        name: String::new(),
+        layout: ds.layout.name().into(),
+        meshes: ds.items.len(),
+        prepared: written,
+        up_to_date: kept,
+        failed: manifest.failed.len(),
+        manifest: manifest_path,
+        error: None,
+    })
+}
+
+/// `<split>/<stem>.safetensors`, relative to the output folder.
+fn bundle_rel(item: &Item) -> String {
+    format!("{}/{}.safetensors", item.split, item.stem)
+}
+
+/// Prepare (or keep, when `reuse` and up to date) every item of `ds` in parallel.
+fn prepare_items(args: &PrepArgs, ds: &Dataset, out: &Path, reuse: bool) -> Result<Vec<Outcome>> {
+    let settings = args.settings();
+    let mut first_of: BTreeMap<String, &Item> = BTreeMap::new();
+    for item in &ds.items {
+        first_of.entry(bundle_rel(item)).or_insert(item);
     }
-    Ok(())
+    let pb = progress(ds.items.len());
+    let one = |item: &Item| {
+        let rel = bundle_rel(item);
+        let o = if !std::ptr::eq(first_of[&rel], item) {
+            Outcome::Failed(format!(
+                "{}: same bundle name {rel} as {}",
+                item.mesh.display(),
+                first_of[&rel].source
+            ))
+        } else {
+            let path = out.join(&rel);
+            if reuse && up_to_date(&path, item) {
+                Outcome::UpToDate
+            } else {
+                match prepare_item(ds, item, &settings).and_then(|p| p.bundle.save(&path)) {
+                    Ok(()) => Outcome::Written,
+                    Err(e) => Outcome::Failed(e.to_string()),
+                }
+            }
+        };
+        if let Outcome::Failed(msg) = &o {
+            pb.suspend(|| eprintln!("met: {msg}"));
+        }
+        pb.inc(1);
+        o
+    };
+    let work = || -> Vec<Outcome> { ds.items.par_iter().map(one).collect() };
+    let outcomes = match args.jobs {
+        Some(j) => rayon::ThreadPoolBuilder::new()
+            .num_threads(j.max(1))
+            .build()
+            .map_err(|e| Error::invalid(format!("thread pool: {e}")))?
+            .install(work),
+        None => work(),
+    };
+    pb.finish_and_clear();
+    Ok(outcomes)
+}
+
+/// A progress bar on a terminal, nothing otherwise (also used by `met predict DIR`).
+pub(crate) fn progress(n: usize) -> indicatif::ProgressBar {
+    if !std::io::stderr().is_terminal() {
+        return indicatif::ProgressBar::hidden();
+    }
+    let pb = indicatif::ProgressBar::new(n as u64);
+    pb.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{bar:40} {pos}/{len} meshes  {elapsed_precise} (eta {eta})",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    pb
 }
 
 /// The bundle exists and is newer than the mesh and its label file.

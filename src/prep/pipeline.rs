@@ -26,7 +26,7 @@ pub struct PreparedMesh {
     pub simplified: bool,
 }
 
-/// Prepare one unlabelled mesh file (OBJ, PLY or OFF) as `met predict` needs it.
+/// Prepare one unlabelled mesh file (any format [`crate::mesh::load`] reads) as `met predict` needs it.
 pub fn prepare_file(
     path: &std::path::Path,
     settings: &PrepSettings,
