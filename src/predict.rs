@@ -405,6 +405,37 @@ pub struct Summary {
 
 pub const SUMMARY_FILE: &str = "summary.json";
 
+/// Label one mesh of a folder run and write its files; a failure is kept in the summary.
+fn label_one(predictor: &Predictor, mesh: &Path, t: &Targets, up: UpAxis) -> MeshSummary {
+    let start = std::time::Instant::now();
+    let result = predictor.predict(mesh).and_then(|(labels, input)| {
+        let written = write_outputs(t, &labels, &input, up, &file_stem(mesh))?;
+        Ok((labels, written))
+    });
+    let mut s = MeshSummary {
+        mesh: mesh.display().to_string(),
+        faces: None,
+        seconds: 0.0,
+        histogram: Vec::new(),
+        outputs: Vec::new(),
+        error: None,
+    };
+    match result {
+        Ok((labels, written)) => {
+            let mut h = vec![0; predictor.classes().len()];
+            for &l in &labels.labels {
+                h[l as usize] += 1;
+            }
+            s.faces = Some(labels.labels.len());
+            s.histogram = h;
+            s.outputs = written.iter().map(|p| p.display().to_string()).collect();
+        }
+        Err(e) => s.error = Some(e.to_string()),
+    }
+    s.seconds = start.elapsed().as_secs_f64();
+    s
+}
+
 /// The meshes of the inputs: files as given, folders' mesh files sorted by name.
 fn collect_meshes(inputs: &[PathBuf]) -> Result<Vec<PathBuf>> {
     let mut out = Vec::new();
@@ -471,36 +502,11 @@ fn run_many(args: &PredictArgs) -> Result<()> {
     std::fs::create_dir_all(&args.output).map_err(|e| Error::io(&args.output, e))?;
     let predictor = Predictor::new(args)?;
     let pb = crate::prep::command::progress(meshes.len());
-    let one = |(mesh, t): (&PathBuf, &Targets)| -> MeshSummary {
-        let start = std::time::Instant::now();
-        let result = predictor.predict(mesh).and_then(|(labels, input)| {
-            let written = write_outputs(t, &labels, &input, args.up, &file_stem(mesh))?;
-            Ok((labels, written))
-        });
-        let mut s = MeshSummary {
-            mesh: mesh.display().to_string(),
-            faces: None,
-            seconds: 0.0,
-            histogram: Vec::new(),
-            outputs: Vec::new(),
-            error: None,
-        };
-        match result {
-            Ok((labels, written)) => {
-                let mut h = vec![0; predictor.classes().len()];
-                for &l in &labels.labels {
-                    h[l as usize] += 1;
-                }
-                s.faces = Some(labels.labels.len());
-                s.histogram = h;
-                s.outputs = written.iter().map(|p| p.display().to_string()).collect();
-            }
-            Err(e) => {
-                pb.suspend(|| eprintln!("met: {e}"));
-                s.error = Some(e.to_string());
-            }
+    let one = |(mesh, t): (&PathBuf, &Targets)| {
+        let s = label_one(&predictor, mesh, t, args.up);
+        if let Some(e) = &s.error {
+            pb.suspend(|| eprintln!("met: {e}"));
         }
-        s.seconds = start.elapsed().as_secs_f64();
         pb.inc(1);
         s
     };

@@ -422,6 +422,14 @@ fn plot_writes_png_and_svg_curves() {
     let text = std::fs::read_to_string(&svg).unwrap();
     assert!(text.starts_with("<svg") && text.contains("epoch") && text.contains("<polyline"));
 
+    // A real run: the training of the built-in chairs model, kept in results/.
+    let real = repo().join("results/coseg_chairs");
+    let chairs = dir.path().join("chairs_curves.png");
+    let o = met(&["plot", s(&real), "-o", s(&chairs)]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(read_png(&chairs).0, 1200);
+    keep(&chairs);
+
     write(&run.join("metrics.jsonl"), lines[0].clone() + "\n{oops\n");
     let o = met(&["plot", s(&run), "-o", s(&png)]);
     assert_fails_with(&o, &["metrics.jsonl", "line 2"]);

@@ -143,7 +143,11 @@ fn draw_view(
             }
         });
     }
-    // Box filter the samples down to pixels.
+    downsample(img, origin, &color, n);
+}
+
+/// Box filter the n x n samples (SS per pixel and axis) into the tile at `origin`.
+fn downsample(img: &mut Image, origin: (usize, usize), color: &[[f32; 3]], n: usize) {
     for y in 0..TILE {
         for x in 0..TILE {
             let mut sum = [0f32; 3];
@@ -225,7 +229,9 @@ fn annotate(img: &mut Image, m: &Labelled, title: &str) -> std::result::Result<(
         (x, TITLE_H as i32 + 10),
     )
     .map_err(err)?;
-    for (c, name) in m.classes.iter().enumerate() {
+    // Rows that fit the canvas (30 classes); a longer list is cut with a note.
+    let rows = (HEIGHT - TITLE_H - 80) / 30;
+    for (c, name) in m.classes.iter().enumerate().take(rows) {
         let y = TITLE_H as i32 + 44 + 30 * c as i32;
         let [r, g, b] = class_color(c as u32);
         root.draw(&Rectangle::new(
@@ -236,6 +242,11 @@ fn annotate(img: &mut Image, m: &Labelled, title: &str) -> std::result::Result<(
         let label = format!("{name}  {:.1}%", 100.0 * share[c]);
         root.draw_text(&label, &text(16), (x + 32, y + 2))
             .map_err(err)?;
+    }
+    if m.classes.len() > rows {
+        let y = (TITLE_H + 44 + 30 * rows) as i32;
+        let more = format!("... {} more classes", m.classes.len() - rows);
+        root.draw_text(&more, &text(15), (x, y)).map_err(err)?;
     }
     root.present().map_err(err)?;
     Ok(())
