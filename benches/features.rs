@@ -76,8 +76,9 @@ fn summary(t: &[(f64, f64)]) -> String {
 }
 
 fn main() {
-    let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data");
-    assert!(data.is_dir(), "data not found at {}", data.display());
+    // The reference meshes and the full-resolution chairs, in fixtures/.
+    let fixtures = Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures");
+    let data = fixtures.join("reference/data");
     let groups: [(&str, Vec<PathBuf>); 3] = [
         (
             "1000 faces (coseg_chairs, coseg_vases)",
@@ -108,7 +109,7 @@ fn main() {
         ),
         (
             "2560 faces (coseg_original_sample chair 1, full resolution)",
-            vec![data.join("coseg_original_sample/chairs/shapes/1.off")],
+            vec![fixtures.join("coseg_original_sample/chairs/shapes/1.off")],
         ),
     ];
     let settings = FeatureSettings::default();

@@ -1,6 +1,6 @@
 //! MeT speed and memory: both attention paths at both presets, forward and train step
-//! (forward + backward + AdamW), on real meshes from ../shared/reference padded to N = 2412
-//! (the prep default), plus one dense masked attention at d = 512 (issue 3's yardstick).
+//! (forward + backward + AdamW), on real meshes of fixtures/reference/data prepared by
+//! `met::prep` (padded to N = 2412, the prep default), plus one dense masked attention at d = 512 (issue 3's yardstick).
 //!
 //! `cargo bench --bench model` (release). Every case runs in a child process of this binary so
 //! that its peak memory (VmHWM of /proc/self/status) is its own. Environment:
@@ -9,18 +9,82 @@
 //! FLOP figures are matrix-product FLOPs per mesh counted from the shapes (elementwise work
 //! such as masking and softmax is not counted); a train step is counted as 3x forward.
 
-#[path = "../tests/model_data/mod.rs"]
-mod model_data;
-
 use candle_core::{DType, Device, Tensor};
 use candle_nn::{Optimizer, VarBuilder, VarMap};
 use met::bundle::Bundle;
-use met::model::{Attention, Config, MultiHeadAttention};
-use model_data::*;
+use met::model::{Attention, Batch, Config, MeT, MultiHeadAttention};
+use met::prep::PrepSettings;
+use met::train::Preset;
 use std::process::Command;
 use std::time::Instant;
 
 const N: usize = 2412;
+const CHAIRS: (&str, &str) = ("coseg_chairs", "0001");
+const HUMAN: (&str, &str) = ("human_seg", "faust__tr_reg_000");
+
+/// A mesh of fixtures/reference/data (set, stem) as `met prep` prepares it (N = 2412).
+fn prepared((set, stem): (&str, &str)) -> Bundle {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/reference/data");
+    let ds = met::dataset::Dataset::open(&root.join(set)).expect("fixture set");
+    let item = ds
+        .items
+        .iter()
+        .find(|i| i.stem == stem)
+        .expect("fixture mesh");
+    let settings = PrepSettings::default();
+    assert_eq!(settings.pad_to, N);
+    met::prep::prepare_item(&ds, item, &settings)
+        .expect("prep")
+        .bundle
+}
+
+/// A `preset` model with `layers` layers for these bundles, its variables drawn from `seed`.
+fn seeded_model(
+    preset: Preset,
+    bundles: &[&Bundle],
+    layers: usize,
+    seed: u64,
+) -> (Config, VarMap, MeT) {
+    let classes = bundles
+        .iter()
+        .flat_map(|b| &b.labels)
+        .max()
+        .map_or(1, |&l| l as usize + 1);
+    let mut cfg = preset.config(bundles[0].feature_dim(), classes);
+    cfg.layers = layers;
+    let varmap = VarMap::new();
+    let model = MeT::new(
+        &cfg,
+        VarBuilder::from_varmap(&varmap, DType::F32, &Device::Cpu),
+    )
+    .expect("model");
+    met::model::seeded_init(&varmap, seed).expect("init");
+    (cfg, varmap, model)
+}
+
+/// Mean cross-entropy over the labelled real faces of a batch (logits [B, N, C]).
+fn loss(logits: &Tensor, bundles: &[&Bundle]) -> candle_core::Result<Tensor> {
+    let (b, n, c) = logits.dims3()?;
+    let (mut rows, mut targets) = (Vec::new(), Vec::new());
+    for (m, x) in bundles.iter().enumerate() {
+        for i in (0..n).filter(|&i| x.valid[i] == 1 && x.labels[i] >= 0) {
+            rows.push((m * n + i) as u32);
+            targets.push(x.labels[i] as u32);
+        }
+    }
+    let rows = Tensor::new(rows, logits.device())?;
+    let targets = Tensor::new(targets, logits.device())?;
+    let picked = logits.reshape((b * n, c))?.index_select(&rows, 0)?;
+    candle_nn::loss::cross_entropy(&picked, &targets)
+}
+
+fn all_finite(t: &Tensor) -> bool {
+    let v = t
+        .flatten_all()
+        .and_then(|t| t.to_vec1::<f32>())
+        .expect("logits");
+    v.iter().all(|x| x.is_finite())
+}
 
 fn peak_rss_mib() -> f64 {
     let status = std::fs::read_to_string("/proc/self/status").unwrap_or_default();
@@ -36,12 +100,9 @@ fn peak_rss_mib() -> f64 {
 /// clusters); only the human for `one` (dense at the paper preset: two meshes do not fit 24 GiB).
 fn meshes(one: bool) -> Vec<Bundle> {
     if one {
-        return vec![reference_bundle(HUMAN, N - 1500)];
+        return vec![prepared(HUMAN)];
     }
-    vec![
-        reference_bundle(CHAIRS, N - 1000),
-        reference_bundle(HUMAN, N - 1500),
-    ]
+    vec![prepared(CHAIRS), prepared(HUMAN)]
 }
 
 /// Matrix-product FLOPs of one forward pass of one mesh.
@@ -99,9 +160,13 @@ fn flops(cfg: &Config, attention: Attention, x: &Bundle) -> f64 {
 fn run_case(preset: &str, attention: Attention, train: bool, reps: usize, warmup: bool) {
     let meshes = meshes(preset == "paper" && attention == Attention::Dense);
     let bundles: Vec<&Bundle> = meshes.iter().collect();
-    let cfg = config(preset, &bundles, 4);
-    let (varmap, model) = seeded_model(&cfg, 1);
-    let batch = batch(&bundles);
+    let which = if preset == "paper" {
+        Preset::Paper
+    } else {
+        Preset::Small
+    };
+    let (cfg, varmap, model) = seeded_model(which, &bundles, 4, 1);
+    let batch = Batch::from_bundles(&bundles, &Device::Cpu).expect("batch");
     let mut opt = candle_nn::AdamW::new(varmap.all_vars(), candle_nn::ParamsAdamW::default())
         .expect("optimiser");
     let eval_vb = met::model::detached(&varmap, &Device::Cpu);
@@ -146,7 +211,7 @@ fn run_case(preset: &str, attention: Attention, train: bool, reps: usize, warmup
 
 /// One dense masked MHA over 2412 tokens at d = 512, 8 heads (mask: A + I of the human mesh).
 fn run_attention_yardstick(reps: usize) {
-    let human = reference_bundle(HUMAN, N - 1500);
+    let human = prepared(HUMAN);
     let mut bias = vec![met::model::NEG_INF; N * N];
     for i in 0..N {
         bias[i * N + i] = 0.0;
@@ -240,7 +305,11 @@ fn main() {
     };
     let exe = std::env::current_exe().expect("bench executable");
     println!(
-        "batch: {CHAIRS} (1000 faces) + {HUMAN} (1500 faces), N = {N}; {} threads",
+        "batch: {}/{} (1000 faces) + {}/{} (1500 faces), N = {N}; {} threads",
+        CHAIRS.0,
+        CHAIRS.1,
+        HUMAN.0,
+        HUMAN.1,
         std::thread::available_parallelism().map_or(0, |n| n.get())
     );
     println!("preset\tpath\tmode\tB\ts/mesh\tmeshes/s\tpeak MiB\tGFLOP/mesh\tGFLOP/s");

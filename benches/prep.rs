@@ -1,25 +1,25 @@
 //! `cargo bench --bench prep`: wall time of `met prep` on each MeshCNN set (every core, or
 //! `MET_JOBS` threads), the per-stage time of one mesh of each size, and the simplification
-//! (+ label transfer) time of large meshes. Prints figures; no harness.
+//! (+ label transfer) time of large meshes. Prints figures; no harness. The full sets are read
+//! from `MET_DATA` (default ../shared/data), the large meshes from fixtures/.
 
 use met::dataset::Dataset;
 use met::mesh;
 use met::mesh::clean::{clean, triangulate};
 use met::mesh::simplify::simplify;
+use met::mesh::subdivide::subdivide;
 use met::mesh::transfer::{transfer_labels, FaceLocator};
 use met::prep::{PrepArgs, PrepSettings};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-#[path = "../tests/common/subdivide.rs"]
-mod subdivide;
-use subdivide::subdivide;
-
+/// `$MET_DATA/<rel>` (default ../shared/data).
 fn data(rel: &str) -> PathBuf {
-    let p = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared/data")
-        .join(rel);
-    assert!(p.exists(), "data missing: {}", p.display());
+    let root = std::env::var_os("MET_DATA")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data"));
+    let p = root.join(rel);
+    assert!(p.exists(), "data missing: {} (set MET_DATA)", p.display());
     p
 }
 
@@ -92,15 +92,18 @@ fn main() {
     }
 
     println!("\n== simplification to 1200 V / 2412 F, then label transfer (one mesh) ==");
-    let ds = Dataset::open(&data("coseg_original_sample/chairs")).unwrap();
+    let chairs =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/coseg_original_sample/chairs");
+    let ds = Dataset::open(&chairs).unwrap();
     let mut cases = Vec::new();
     for item in &ds.items {
         let input = mesh::load(&item.mesh).unwrap();
         let labels = ds.read_labels(item, &input).unwrap();
         let m = triangulate(&input).mesh;
         if item.stem == "1" {
-            let (m2, l2) = subdivide(&m, &labels);
-            let (m4, l4) = subdivide(&m2, &l2);
+            // Face f becomes faces 4f..4f + 4, twice over.
+            let m4 = subdivide(&subdivide(&m));
+            let l4 = labels.iter().flat_map(|&l| [l; 16]).collect();
             cases.push(("chairs/1 subdivided x2".to_string(), m4, l4));
         }
         cases.push((item.source.clone(), m, labels));

@@ -1,7 +1,7 @@
 //! Bad input gives one clear line on stderr naming the problem, and a failing exit code.
 
-mod train_common;
-use train_common::*;
+mod common;
+use common::*;
 
 #[test]
 fn missing_or_empty_prepared_data() {

@@ -1,69 +1,21 @@
 //! End to end on real data: `met prep` the COSEG vases fixture (6 MeshCNN meshes), `met train`
 //! a one-layer small model for two epochs, `met eval` it (with MeshCNN soft-edge accuracy),
-//! `met predict` a vase subdivided 1-to-4 three times (64 000 faces, simplified by prep), and
-//! check labels.json and the coloured PLY face by face.
+//! `met predict` a test vase (labels and probabilities equal to the model run on its prepared
+//! bundle) and the same vase subdivided 1-to-4 three times (64 000 faces, simplified by prep),
+//! and check labels.json and the coloured PLY face by face; and the carry-back map of predict on
+//! that subdivided vase, without a model.
 
-mod train_common;
-use std::collections::HashMap;
+mod common;
+use common::*;
+use met::mesh::subdivide::subdivide;
+use met::mesh::Mesh;
 use std::path::{Path, PathBuf};
-use train_common::*;
 
 fn fixture() -> PathBuf {
-    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/vases_mini");
-    assert!(
-        p.join("train").is_dir(),
-        "fixture {} is missing: the end-to-end test needs it",
-        p.display()
-    );
-    p
+    common::fixture("vases_mini")
 }
 
-/// Read the `v`/`f` lines of a MeshCNN OBJ (triangles, 1-based).
-fn read_obj(p: &Path) -> (Vec<[f64; 3]>, Vec<[usize; 3]>) {
-    let (mut v, mut f) = (Vec::new(), Vec::new());
-    for line in std::fs::read_to_string(p).unwrap().lines() {
-        let mut it = line.split_whitespace();
-        match it.next() {
-            Some("v") => {
-                let c: Vec<f64> = it.take(3).map(|x| x.parse().unwrap()).collect();
-                v.push([c[0], c[1], c[2]]);
-            }
-            Some("f") => {
-                let c: Vec<usize> = it
-                    .take(3)
-                    .map(|x| x.split('/').next().unwrap().parse::<usize>().unwrap() - 1)
-                    .collect();
-                f.push([c[0], c[1], c[2]]);
-            }
-            _ => {}
-        }
-    }
-    (v, f)
-}
-
-/// 1-to-4 midpoint subdivision (shape unchanged, 4x the faces).
-fn subdivide(v: &mut Vec<[f64; 3]>, f: &[[usize; 3]]) -> Vec<[usize; 3]> {
-    let mut mid: HashMap<(usize, usize), usize> = HashMap::new();
-    let mut out = Vec::with_capacity(4 * f.len());
-    for t in f {
-        let mut m = [0usize; 3];
-        for k in 0..3 {
-            let (a, b) = (t[k], t[(k + 1) % 3]);
-            let key = (a.min(b), a.max(b));
-            m[k] = *mid.entry(key).or_insert_with(|| {
-                v.push([0, 1, 2].map(|c| 0.5 * (v[a][c] + v[b][c])));
-                v.len() - 1
-            });
-        }
-        out.push([t[0], m[0], m[2]]);
-        out.push([m[0], t[1], m[1]]);
-        out.push([m[2], m[1], t[2]]);
-        out.push([m[0], m[1], m[2]]);
-    }
-    out
-}
-
-fn write_obj(p: &Path, v: &[[f64; 3]], f: &[[usize; 3]]) {
+fn write_obj(p: &Path, v: &[[f64; 3]], f: &[[u32; 3]]) {
     use std::fmt::Write;
     let mut s = String::new();
     for x in v {
@@ -81,8 +33,6 @@ fn prep_train_eval_predict_on_vases() {
     let prepared = dir.path().join("prepared");
     let o = met(&["prep", s(&fixture()), "-o", s(&prepared)]);
     assert!(o.status.success(), "prep: {}", stderr(&o));
-
-    augmentation_keeps_real_normals_consistent(&prepared);
 
     let cfg = dir.path().join("one_layer.json");
     std::fs::write(&cfg, r#"{"layers": 1}"#).unwrap();
@@ -141,15 +91,48 @@ fn prep_train_eval_predict_on_vases() {
     // Soft labels only add right answers to the hard ones (ties at boundaries).
     assert!(r["soft_edge_accuracy"].as_f64() >= r["area_accuracy"].as_f64().map(|a| a - 0.1));
 
-    // A vase subdivided three times: 64 000 faces, far over the model's 2412.
-    let (mut v, mut f) = read_obj(&fixture().join("test/0014.obj"));
-    for _ in 0..3 {
-        f = subdivide(&mut v, &f);
-    }
-    assert_eq!(f.len(), 64_000);
-    let big = dir.path().join("big_vase.obj");
-    write_obj(&big, &v, &f);
+    // The test vase as it is: labels.json equals the model run on the prepared bundle of the
+    // same mesh, face for face, probabilities too (no simplification: input face i is bundle
+    // face i).
+    let original = fixture().join("test/0014.obj");
     let labels = dir.path().join("labels.json");
+    let o = met(&[
+        "predict",
+        s(&original),
+        "--model",
+        s(&run),
+        "-o",
+        s(&labels),
+        "--probabilities",
+    ]);
+    assert!(o.status.success(), "predict: {}", stderr(&o));
+    let l = read_labels(&labels);
+    let bundle = met::bundle::Bundle::load(&prepared.join("test/0014.safetensors")).unwrap();
+    let want = bundle_probabilities(&run, &bundle);
+    assert_eq!(l.labels.len(), 1000);
+    let probs = l.probabilities.unwrap();
+    assert_eq!(probs.len(), 1000);
+    for (i, (p, q)) in probs.iter().zip(&want).enumerate() {
+        assert_eq!(p.len(), 4);
+        let d = p.iter().zip(q).fold(0f32, |m, (a, b)| m.max((a - b).abs()));
+        assert!(d <= 1e-6, "face {i}: probabilities differ by {d}");
+        assert_eq!(l.labels[i] as usize, argmax(q), "face {i}");
+    }
+
+    // The same vase subdivided three times: 64 000 faces, far over the model's 2412, so prep
+    // simplifies it and predict carries the labels back to every face (the map itself is
+    // checked by `carry_back_map_returns_the_labels`).
+    let input = met::mesh::load(&original).unwrap();
+    let mut m = Mesh {
+        vertices: input.vertices.clone(),
+        faces: input.faces.iter().map(|f| [f[0], f[1], f[2]]).collect(),
+    };
+    for _ in 0..3 {
+        m = subdivide(&m);
+    }
+    assert_eq!(m.faces.len(), 64_000);
+    let big = dir.path().join("big_vase.obj");
+    write_obj(&big, &m.vertices, &m.faces);
     let ply = dir.path().join("colored.ply");
     let o = met(&[
         "predict",
@@ -163,44 +146,37 @@ fn prep_train_eval_predict_on_vases() {
         "--probabilities",
     ]);
     assert!(o.status.success(), "predict: {}", stderr(&o));
-    let l: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&labels).unwrap()).unwrap();
-    let lab = l["labels"].as_array().unwrap();
-    assert_eq!(lab.len(), 64_000);
-    assert!(lab.iter().all(|x| x.as_u64().is_some_and(|c| c < 4)));
-    assert_eq!(l["classes"].as_array().unwrap().len(), 4);
-    let probs = l["probabilities"].as_array().unwrap();
+    let l = read_labels(&labels);
+    let children = l.labels;
+    assert_eq!(children.len(), 64_000);
+    assert!(children.iter().all(|&c| c < 4));
+    assert_eq!(l.classes, ["1", "2", "3", "4"]);
+    let probs = l.probabilities.unwrap();
     assert_eq!(probs.len(), 64_000);
-    for (p, &ref c) in probs.iter().zip(lab).step_by(997) {
-        let p: Vec<f64> = p
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(|x| x.as_f64().unwrap())
-            .collect();
-        assert!((p.iter().sum::<f64>() - 1.0).abs() < 1e-4);
-        let argmax = (0..4).max_by(|&a, &b| p[a].total_cmp(&p[b])).unwrap();
-        assert_eq!(argmax as u64, c.as_u64().unwrap());
+    for (p, &c) in probs.iter().zip(&children).step_by(997) {
+        assert_eq!(p.len(), 4);
+        assert!((p.iter().sum::<f32>() - 1.0).abs() < 1e-4);
+        assert_eq!(argmax(p), c as usize);
     }
 
     let mut file = std::fs::File::open(&ply).unwrap();
     let parsed = ply_rs_bw::parser::Parser::<ply_rs_bw::ply::DefaultElement>::new()
         .read_ply(&mut file)
         .unwrap();
-    assert_eq!(parsed.payload["vertex"].len(), v.len());
+    assert_eq!(parsed.payload["vertex"].len(), m.vertices.len());
     let faces = &parsed.payload["face"];
     assert_eq!(faces.len(), 64_000);
     let uchar = |p: &ply_rs_bw::ply::Property| match p {
         ply_rs_bw::ply::Property::UChar(x) => *x,
         other => panic!("colour is not uchar: {other:?}"),
     };
-    for (face, c) in faces.iter().zip(lab).step_by(101) {
+    for (face, &c) in faces.iter().zip(&children).step_by(101) {
         let rgb = [
             uchar(&face["red"]),
             uchar(&face["green"]),
             uchar(&face["blue"]),
         ];
-        assert_eq!(rgb, met::output::PALETTE[c.as_u64().unwrap() as usize]);
+        assert_eq!(rgb, met::output::PALETTE[c as usize]);
     }
 
     // A mesh that fails to load: one line naming the file.
@@ -210,49 +186,72 @@ fn prep_train_eval_predict_on_vases() {
     assert_fails_with(&o, &["broken.obj"]);
 }
 
-/// On real prepared bundles: feature normals follow (v2 - v1) x (v3 - v1) before and after
-/// augmentation, stay unit, and every eigenvector column keeps or flips its sign as a whole.
-fn augmentation_keeps_real_normals_consistent(prepared: &Path) {
-    use rand::SeedableRng;
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
-    let path = prepared.join("train/0001.safetensors");
-    let orig = met::bundle::Bundle::load(&path).unwrap();
-    let d = orig.feature_dim();
-    let check = |b: &met::bundle::Bundle| {
-        for r in b.features.chunks_exact(d).take(b.num_faces()) {
-            let u = [0, 1, 2].map(|k| r[3 + k] - r[k]);
-            let w = [0, 1, 2].map(|k| r[6 + k] - r[k]);
-            let c = [
-                u[1] * w[2] - u[2] * w[1],
-                u[2] * w[0] - u[0] * w[2],
-                u[0] * w[1] - u[1] * w[0],
-            ];
-            let len = (c[0] * c[0] + c[1] * c[1] + c[2] * c[2]).sqrt();
-            let n = &r[9..12];
-            let nl = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
-            assert!((nl - 1.0).abs() < 1e-3, "normal length {nl}");
-            if len > 1e-6 {
-                let cos = (0..3).map(|k| n[k] * c[k] / len).sum::<f32>();
-                assert!(cos > 0.999, "normal off the face by cos {cos}");
-            }
-        }
+/// A labels.json.
+fn read_labels(p: &Path) -> met::predict::Labels {
+    serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
+}
+
+fn argmax(p: &[f32]) -> usize {
+    (0..p.len()).fold(0, |b, i| if p[i] > p[b] { i } else { b })
+}
+
+/// The run's best model on one prepared bundle, through the library: softmax per real face.
+/// probabilities: [F][C]
+fn bundle_probabilities(run: &Path, b: &met::bundle::Bundle) -> Vec<Vec<f32>> {
+    let dev = candle_core::Device::Cpu;
+    let loaded = met::checkpoint::load(run, &dev).unwrap();
+    let batch = met::model::Batch::from_bundles(&[b], &dev).unwrap();
+    let logits = loaded
+        .model
+        .forward(&batch, loaded.info.attention, false)
+        .unwrap();
+    let p = candle_nn::ops::softmax_last_dim(&logits.squeeze(0).unwrap()).unwrap();
+    let mut rows: Vec<Vec<f32>> = p.to_vec2().unwrap();
+    rows.truncate(b.num_faces());
+    rows
+}
+
+/// The map predict carries labels back through, without a model: the 64x subdivided test vase
+/// with its children labelled as their parents, prepared (simplified to the limits, labels
+/// transferred), and every input face given the label of the bundle face it maps to. The
+/// children must get their parent's label back on >= 99.5% of the area (README, `met prep`).
+#[test]
+fn carry_back_map_returns_the_labels() {
+    let root = fixture();
+    let ds = met::dataset::Dataset::open(&root).unwrap();
+    let item = ds.items.iter().find(|i| i.stem == "0014").unwrap();
+    let input = met::mesh::load(&item.mesh).unwrap();
+    let labels = ds.read_labels(item, &input).unwrap();
+    let mut m = Mesh {
+        vertices: input.vertices.clone(),
+        faces: input.faces.iter().map(|f| [f[0], f[1], f[2]]).collect(),
     };
-    check(&orig);
-    let mut b = orig.clone();
-    met::augment::augment(&mut b, &met::augment::AugmentSettings::default(), &mut rng);
-    check(&b);
-    for e in 12..d {
-        let col = |x: &met::bundle::Bundle| -> Vec<f32> {
-            x.features
-                .chunks_exact(d)
-                .take(x.num_faces())
-                .map(|r| r[e])
-                .collect()
-        };
-        let (a, z) = (col(&orig), col(&b));
-        assert!(
-            a == z || a.iter().zip(&z).all(|(p, q)| *p == -*q),
-            "eigenvector column {e} not kept or flipped as a whole"
-        );
+    for _ in 0..3 {
+        m = subdivide(&m);
     }
+    let children: Vec<i64> = (0..m.faces.len()).map(|i| labels[i / 64]).collect();
+    let big = met::mesh::InputMesh {
+        vertices: m.vertices.clone(),
+        faces: m.faces.iter().map(|f| f.to_vec()).collect(),
+    };
+    let settings = met::prep::PrepSettings::default();
+    let path = Path::new("big_vase.obj");
+    let p = met::prep::prepare_mesh(big, Some(&children), &settings, path, "big", "test").unwrap();
+    assert!(p.simplified);
+    assert_eq!(p.input_to_face.len(), 64_000);
+    let area = m.face_areas();
+    let total: f64 = area.iter().sum();
+    let kept: f64 = (0..64_000)
+        .filter(|&i| p.bundle.labels[p.input_to_face[i] as usize] == children[i])
+        .map(|i| area[i])
+        .sum();
+    eprintln!(
+        "carry-back map: {:.2}% of the area keeps its label",
+        100.0 * kept / total
+    );
+    assert!(
+        kept / total >= 0.995,
+        "{:.2}% of the area",
+        100.0 * kept / total
+    );
 }

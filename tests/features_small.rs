@@ -264,10 +264,9 @@ fn isolated_face_beside_a_large_grid_uses_the_sparse_path() {
     let lap = features::laplacian::Laplacian::new(&graph);
     let s = features::eigen::smallest_nontrivial(&lap, 16).unwrap();
     assert_eq!(s.solver, features::eigen::Solver::Sparse { block: 1 });
-    for (a, b) in s.values.iter().zip(&f.eigenvalues) {
-        assert_eq!(a, b);
-    }
+    assert_eq!(s.values, f.eigenvalues);
     let dense = features::eigen::dense_smallest_nontrivial(&lap, 16).unwrap();
+    assert_eq!(s.values.len(), dense.values.len());
     for (a, b) in s.values.iter().zip(&dense.values) {
         assert!((a - b).abs() < 1e-9, "sparse {a} vs dense {b}");
     }
@@ -358,6 +357,8 @@ fn repeated_eigenvalues_of_a_torus_match_the_dense_solver() {
         "{:?}",
         sparse.solver
     );
+    assert_eq!(sparse.values.len(), 16);
+    assert_eq!(sparse.values.len(), dense.values.len());
     for (a, b) in sparse.values.iter().zip(&dense.values) {
         assert!((a - b).abs() < 1e-9, "sparse {a} vs dense {b}");
     }
@@ -387,6 +388,7 @@ fn repeated_eigenvalues_of_a_torus_match_the_dense_solver() {
         })
         .collect();
     got.sort_by(f64::total_cmp);
+    assert_eq!(got.len(), dense.values.len());
     for (a, b) in got.iter().zip(&dense.values) {
         assert!((a - b).abs() < 1e-9, "block 4: {a} vs dense {b}");
     }

@@ -2,11 +2,11 @@
 //! batches are refused, and a small model overfits real meshes. Both attention paths are
 //! exercised; tests/model_compact.rs compares them with each other.
 
-mod model_data;
+mod common;
 
 use candle_core::Device;
+use common::*;
 use met::model::{Attention, Batch, MeT};
-use model_data::*;
 
 const PATHS: [Attention; 2] = [Attention::Dense, Attention::Compact];
 

@@ -3,15 +3,17 @@
 //! with trained weights; gradients with dropout off; padding, isolated faces, one-face clusters,
 //! many clusters and batches of meshes with different face and cluster counts.
 
-mod model_data;
+mod common;
 
 use candle_core::Tensor;
+use common::*;
 use met::bundle::Bundle;
 use met::model::{Attention, MeT};
-use model_data::*;
 
-/// Tolerance of the comparisons, relative to the scale of the dense values.
-const TOL: f64 = 1e-4;
+/// Tolerances, relative to the scale of the dense values (the README quotes them): logits
+/// (measured up to 8.6e-7 in f32) and gradients (measured up to 7.9e-6).
+const LOGIT_TOL: f64 = 2e-6;
+const GRAD_TOL: f64 = 2e-5;
 
 /// Eval-mode logits of both paths on `bundles`: (dense, compact) real-face values.
 fn both(model: &MeT, bundles: &[&Bundle]) -> (Vec<f32>, Vec<f32>) {
@@ -32,7 +34,7 @@ fn assert_agree(model: &MeT, bundles: &[&Bundle], what: &str) {
     let (dense, compact) = both(model, bundles);
     let d = rel_diff(&dense, &compact);
     eprintln!("{what}: compact vs dense {d:.2e}");
-    assert!(d < TOL, "{what}: compact differs from dense by {d:.2e}");
+    assert!(d < LOGIT_TOL, "{what}: compact differs from dense by {d:.2e}");
 }
 
 #[test]
@@ -87,7 +89,7 @@ fn compact_equals_dense_on_a_mixed_batch_at_full_size() {
     let d = rel_diff(&dense, &together);
     eprintln!("chairs + human at N = 2412: compact vs dense {d:.2e}");
     assert!(
-        d < TOL,
+        d < LOGIT_TOL,
         "chairs + human at N = 2412: compact differs from dense by {d:.2e}"
     );
     // A mesh alone gives the same logits as inside the batch.
@@ -96,7 +98,7 @@ fn compact_equals_dense_on_a_mixed_batch_at_full_size() {
         .unwrap();
     let alone = real_rows(&alone, &[&b]);
     let d = rel_diff(&alone, &together[a.meta.num_faces * cfg.num_classes..]);
-    assert!(d < TOL, "batching changed a mesh's logits by {d:.2e}");
+    assert!(d < LOGIT_TOL, "batching changed a mesh's logits by {d:.2e}");
 }
 
 /// Largest relative difference between the gradients of every variable on both paths.
@@ -128,6 +130,7 @@ fn gradients_agree_between_paths() {
     for (name, var) in data.iter() {
         let gd = flat(grads[0].get(var.as_tensor()).unwrap());
         let gc = flat(grads[1].get(var.as_tensor()).unwrap());
+        assert_eq!(gd.len(), gc.len(), "{name}");
         // A key bias has an exactly-zero gradient in exact arithmetic (softmax shift
         // invariance): compare its rounding noise to the scale of the key weights instead.
         let scale_of = if name.ends_with(".k.bias") {
@@ -149,7 +152,7 @@ fn gradients_agree_between_paths() {
             worst = (d, name.clone());
         }
         assert!(
-            d < TOL,
+            d < GRAD_TOL,
             "{name}: gradients differ by {d:.2e} of their scale"
         );
     }

@@ -1,77 +1,82 @@
 //! `met prep` and `met inspect` end to end, through the binary.
 
+mod common;
+
+use common::{fixture, full_data, met, s, text};
 use met::bundle::Bundle;
 use met::dataset::Dataset;
 use met::prep::Manifest;
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::path::Path;
 
-fn met(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_met"))
-        .args(args)
-        .output()
-        .expect("run met")
-}
-
-fn text(o: &Output) -> String {
-    format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    )
-}
-
-fn data(rel: &str) -> PathBuf {
-    let p = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared/data")
-        .join(rel);
-    assert!(p.exists(), "test data missing: {}", p.display());
-    p
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
-}
-
-#[test]
-fn prep_coseg_vases_writes_297_bundles() {
+/// `met prep` of a MeshCNN set: the manifest, and every bundle against the data set read
+/// directly. These meshes need no cleaning and no simplification, so bundle face i is OBJ face i
+/// and the bundle's labels equal the data set's face labels. Returns the output folder.
+fn prep_meshcnn_set(root: &Path, classes: usize, train: usize, test: usize) -> tempfile::TempDir {
     let out = tempfile::tempdir().unwrap();
-    let root = data("coseg_vases");
-    let o = met(&["prep", s(&root), "-o", s(out.path())]);
+    let o = met(&["prep", s(root), "-o", s(out.path())]);
     assert!(o.status.success(), "{}", text(&o));
     let m = Manifest::load(&out.path().join("manifest.json")).unwrap();
     assert_eq!(m.layout, "meshcnn");
-    assert_eq!(m.classes, ["1", "2", "3", "4"]);
-    assert_eq!(m.splits["train"].len(), 252);
-    assert_eq!(m.splits["test"].len(), 45);
-    assert!(m.failed.is_empty());
-    assert_eq!(Path::new(&m.root), std::fs::canonicalize(&root).unwrap());
-    // Every bundle loads; unsimplified meshes keep file order, so bundle labels equal the
-    // data set's face labels of the OBJ.
-    let ds = Dataset::open(&root).unwrap();
-    let mut n = 0;
+    let want: Vec<String> = (1..=classes).map(|c| c.to_string()).collect();
+    assert_eq!(m.classes, want, "{}", root.display());
+    assert_eq!(m.splits["train"].len(), train);
+    assert_eq!(m.splits["test"].len(), test);
+    assert!(m.failed.is_empty(), "{:?}", m.failed);
+    assert_eq!(Path::new(&m.root), std::fs::canonicalize(root).unwrap());
+    let ds = Dataset::open(root).unwrap();
+    assert_eq!(ds.items.len(), train + test);
     for item in &ds.items {
-        let b = Bundle::load(
-            &out.path()
-                .join(&item.split)
-                .join(format!("{}.safetensors", item.stem)),
-        )
-        .unwrap();
+        let rel = format!("{}/{}.safetensors", item.split, item.stem);
+        assert!(
+            m.splits[&item.split].contains(&rel),
+            "{rel} not in the manifest"
+        );
+        let b = Bundle::load(&out.path().join(&rel)).unwrap();
         let input = met::mesh::load(&item.mesh).unwrap();
         let labels = ds.read_labels(item, &input).unwrap();
-        assert_eq!(b.meta.num_faces, 1000);
-        assert_eq!(&b.labels[..1000], &labels[..], "{}", item.source);
+        let f = input.faces.len();
+        assert_eq!(b.meta.num_faces, f, "{}", item.source);
+        assert_eq!(b.n, 2412);
+        assert_eq!(&b.labels[..f], &labels[..], "{}", item.source);
+        assert!(b.labels[f..].iter().all(|&l| l == -1));
         assert_eq!(b.meta.source, item.source);
-        n += 1;
+        assert_eq!(b.meta.split, item.split);
     }
-    assert_eq!(n, 297);
-    // A second run finds everything up to date; --force redoes one set of files.
-    let o = met(&["prep", s(&root), "-o", s(out.path())]);
+    // A second run finds everything up to date.
+    let o = met(&["prep", s(root), "-o", s(out.path())]);
+    let up_to_date = format!("{} up to date", train + test);
     assert!(
-        o.status.success() && text(&o).contains("297 up to date"),
+        o.status.success() && text(&o).contains(&up_to_date),
         "{}",
         text(&o)
     );
+    out
+}
+
+#[test]
+fn prep_meshcnn_fixture_sets() {
+    for (set, classes) in [
+        ("coseg_chairs", 3),
+        ("coseg_vases", 4),
+        ("coseg_aliens", 4),
+        ("human_seg", 8),
+    ] {
+        prep_meshcnn_set(&fixture(&format!("meshcnn/{set}")), classes, 2, 3);
+    }
+}
+
+#[test]
+#[ignore = "reads the full data sets: MET_DATA=../shared/data cargo test -- --ignored"]
+fn prep_full_meshcnn_sets() {
+    // Counts of ../shared/data/SOURCES.md: 1,291 meshes in all.
+    for (set, classes, train, test) in [
+        ("coseg_vases", 4, 252, 45),
+        ("coseg_chairs", 3, 337, 60),
+        ("coseg_aliens", 4, 169, 29),
+        ("human_seg", 8, 381, 18),
+    ] {
+        prep_meshcnn_set(&full_data(set), classes, train, test);
+    }
 }
 
 #[test]
@@ -79,7 +84,7 @@ fn prep_coseg_original_and_bundled_fixture() {
     let out = tempfile::tempdir().unwrap();
     let o = met(&[
         "prep",
-        s(&data("coseg_original_sample")),
+        s(&fixture("coseg_original_sample")),
         "-o",
         s(out.path()),
         "-j",
@@ -96,7 +101,7 @@ fn prep_coseg_original_and_bundled_fixture() {
             .iter()
             .all(|&l| (0..3).contains(&l)));
     }
-    let fixture = Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/vases_mini");
+    let fixture = fixture("vases_mini");
     let o = met(&[
         "prep",
         s(&fixture),
@@ -161,15 +166,15 @@ fn sheet(
 ) -> (Vec<[f64; 3]>, Vec<Vec<usize>>) {
     let mut vertices = Vec::new();
     let mut id = vec![vec![0usize; n + 1]; n + 1];
-    for j in 0..=n {
-        for i in 0..=n {
+    for (j, ids) in id.iter_mut().enumerate() {
+        for (i, slot) in ids.iter_mut().enumerate() {
             if let (0, Some(row)) = (j, shared_row0) {
-                id[j][i] = row[i];
+                *slot = row[i];
                 continue;
             }
             let (a, b) = (i as f64 / n as f64, j as f64 / n as f64);
             vertices.push([0, 1, 2].map(|k| origin[k] + a * u[k] + b * w[k]));
-            id[j][i] = base + vertices.len() - 1;
+            *slot = base + vertices.len() - 1;
         }
     }
     let mut faces = Vec::new();
@@ -345,7 +350,7 @@ fn prepare_file_maps_every_input_face() {
     assert_eq!(pm.input_to_face[3], 6, "quad 3 -> its first triangle");
     assert!(pm.bundle.labels.iter().all(|&l| l == -1));
 
-    let big = data("coseg_original_sample/chairs/shapes/109.off");
+    let big = fixture("coseg_original_sample/chairs/shapes/109.off");
     let pm = met::prep::prepare_file(&big, &settings).unwrap();
     assert!(pm.simplified);
     assert_eq!(pm.input_to_face.len(), 20602);
@@ -370,10 +375,7 @@ fn copy_dir(from: &Path, to: &Path) {
 fn changed_mesh_or_labels_are_prepared_again() {
     let dir = tempfile::tempdir().unwrap();
     let root = dir.path().join("vases");
-    copy_dir(
-        &Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/vases_mini"),
-        &root,
-    );
+    copy_dir(&fixture("vases_mini"), &root);
     let out = dir.path().join("out");
     let o = met(&["prep", s(&root), "-o", s(&out)]);
     assert!(
@@ -398,10 +400,7 @@ fn changed_mesh_or_labels_are_prepared_again() {
 fn meshcnn_bad_or_missing_labels_fail_alone() {
     let dir = tempfile::tempdir().unwrap();
     let root = dir.path().join("vases");
-    copy_dir(
-        &Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/vases_mini"),
-        &root,
-    );
+    copy_dir(&fixture("vases_mini"), &root);
     let eseg = root.join("seg/0001.eseg");
     let lines: Vec<String> = std::fs::read_to_string(&eseg)
         .unwrap()

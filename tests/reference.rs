@@ -1,22 +1,14 @@
 //! met::features against the numpy/scipy/scikit-learn reference values in
-//! ../shared/reference (see its README): neighbours, areas, coordinates and normals,
+//! fixtures/reference (see its README): neighbours, areas, coordinates and normals,
 //! eigenvalues, eigenvector subspaces and Ward partitions, for every reference mesh.
+
+mod common;
 
 use met::features::{self, FeatureSettings};
 use met::mesh::Mesh;
 use safetensors::SafeTensors;
 use std::collections::HashMap;
-use std::path::{Path, PathBuf};
-
-fn shared() -> PathBuf {
-    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared");
-    assert!(
-        p.join("reference").is_dir() && p.join("data").is_dir(),
-        "reference data not found: {} must hold reference/ and data/",
-        p.display()
-    );
-    p
-}
+use std::path::Path;
 
 /// Minimal OBJ reader for the MeshCNN files ('v x y z', 'f a b c', 1-based, triangles), so this
 /// test checks the features alone, independent of the mesh loader.
@@ -82,6 +74,11 @@ impl Reference {
     }
 }
 
+/// |a - b| <= tol, false for NaN.
+fn within(a: f64, b: f64, tol: f64) -> bool {
+    (a - b).abs() <= tol
+}
+
 /// Labels renumbered by first occurrence: equal vectors <=> identical partitions.
 fn canonical(labels: &[i64]) -> Vec<usize> {
     let mut map = HashMap::new();
@@ -136,14 +133,7 @@ fn ari_of_known_partitions() {
 
 #[test]
 fn every_reference_mesh_matches() {
-    let shared = shared();
-    let mut files: Vec<PathBuf> = std::fs::read_dir(shared.join("reference"))
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|x| x == "safetensors"))
-        .collect();
-    files.sort();
-    assert_eq!(files.len(), 12, "expected the 12 reference files");
+    let files = common::reference_files();
 
     let settings = FeatureSettings::default();
     let e = settings.eigenvectors;
@@ -155,7 +145,7 @@ fn every_reference_mesh_matches() {
     for file in &files {
         let name = file.file_name().unwrap().to_string_lossy().to_string();
         let r = Reference::load(file);
-        let mesh = read_obj(&shared.join("data").join(&r.meta["mesh"]));
+        let mesh = read_obj(&common::reference_data().join(&r.meta["mesh"]));
         let f = mesh.faces.len();
         assert_eq!(f, r.meta_usize("num_faces"), "{name}");
         let got = features::compute(&mesh, &settings).unwrap_or_else(|err| panic!("{name}: {err}"));
@@ -185,7 +175,7 @@ fn every_reference_mesh_matches() {
 
         // areas and the first 12 feature columns
         let (_, aref) = r.f64s("area");
-        if let Some(i) = (0..f).find(|&i| (got.area[i] - aref[i]).abs() > 1e-6) {
+        if let Some(i) = (0..f).find(|&i| !within(got.area[i], aref[i], 1e-6)) {
             fail(format!("area of face {i}: {} vs {}", got.area[i], aref[i]));
         }
         let (fshape, fref) = r.f64s("features");
@@ -193,7 +183,7 @@ fn every_reference_mesh_matches() {
         'outer: for i in 0..f {
             for c in 0..12 {
                 let (a, b) = (got.features[i * width + c] as f64, fref[i * width + c]);
-                if !((a - b).abs() <= 1e-6) {
+                if !within(a, b, 1e-6) {
                     fail(format!("feature [{i}, {c}]: {a} vs {b}"));
                     break 'outer;
                 }
@@ -223,7 +213,7 @@ fn every_reference_mesh_matches() {
             .enumerate()
         {
             worst_eig = worst_eig.max((a - b).abs());
-            if !((a - b).abs() <= 1e-6) {
+            if !within(a, b, 1e-6) {
                 fail(format!("eigenvalue {j}: {a} vs {b}"));
             }
         }
@@ -240,7 +230,7 @@ fn every_reference_mesh_matches() {
             let rv: Vec<f64> = (0..f).map(|i| fref[i * width + 12 + j]).collect();
             let res = projection_residual(&rv, &ours);
             worst_span = worst_span.max(res);
-            if !(res <= 1e-3) {
+            if !within(res, 0.0, 1e-3) {
                 fail(format!(
                     "reference eigenvector {j} is {res:.2e} away from our span"
                 ));
@@ -274,7 +264,7 @@ fn every_reference_mesh_matches() {
             let ari = adjusted_rand_index(&ours, &ward_ref);
             worst_ari = worst_ari.min(ari);
             eprintln!("{name}: pipeline partition differs from sklearn's, ARI {ari:.4}");
-            if !(ari >= 0.99) {
+            if !within(ari, 1.0, 0.01) {
                 fail(format!("Ward partition ARI {ari:.4} < 0.99"));
             }
         }
@@ -290,5 +280,114 @@ fn every_reference_mesh_matches() {
         "{} mismatches:\n{}",
         failures.len(),
         failures.join("\n")
+    );
+}
+
+/// `met prep` bundles against the reference, column by column: the 12 reference meshes go
+/// through the binary (loader -> clean -> features -> padding -> f32), and every real row must
+/// match (neighbours, areas, corners and normals, eigenvectors, Ward partition, labels) and
+/// every padding row be empty.
+#[test]
+fn prep_bundles_match_reference() {
+    let out = tempfile::tempdir().unwrap();
+    for set in ["coseg_aliens", "coseg_chairs", "coseg_vases", "human_seg"] {
+        let o = common::met(&[
+            "prep",
+            common::s(&common::reference_data().join(set)),
+            "-o",
+            common::s(&out.path().join(set)),
+        ]);
+        assert!(o.status.success(), "{}", common::text(&o));
+    }
+    let mut worst_column = 0.0f64;
+    let mut worst_feature = [0.0f64; 2];
+    for file in common::reference_files() {
+        let name = file.file_name().unwrap().to_string_lossy().to_string();
+        let r = Reference::load(&file);
+        // `mesh` is <set>/<split>/<stem>.obj; the bundle is OUT/<set>/<split>/<stem>.safetensors.
+        let rel = Path::new(&r.meta["mesh"]).with_extension("safetensors");
+        let b = met::bundle::Bundle::load(&out.path().join(rel)).unwrap();
+        let f = r.meta_usize("num_faces");
+        let (n, k, d) = (b.n, b.k, b.feature_dim());
+        assert_eq!((b.meta.num_faces, n, d), (f, 2412, 28), "{name}");
+        assert_eq!(b.meta.num_vertices, r.meta_usize("num_vertices"), "{name}");
+        assert_eq!(b.meta.num_clusters, r.meta_usize("num_clusters"), "{name}");
+
+        // Padding rows hold nothing.
+        assert!(b.features[f * d..].iter().all(|&x| x == 0.0), "{name}");
+        assert!(b.neighbors[f * k..].iter().all(|&x| x == -1), "{name}");
+        assert!(b.cluster[f..].iter().all(|&x| x == -1), "{name}");
+        assert!(b.area[f..].iter().all(|&x| x == 0.0), "{name}");
+        assert!(b.labels[f..].iter().all(|&x| x == -1), "{name}");
+        let valid: Vec<u8> = (0..n).map(|i| (i < f) as u8).collect();
+        assert_eq!(b.valid, valid, "{name}");
+
+        // Neighbours: the same ascending lists, -1 padded.
+        let (nshape, nref) = r.i64s("neighbors");
+        for i in 0..f {
+            let want: Vec<i64> = nref[i * nshape[1]..(i + 1) * nshape[1]]
+                .iter()
+                .copied()
+                .filter(|&x| x >= 0)
+                .chain(std::iter::repeat(-1))
+                .take(k)
+                .collect();
+            assert_eq!(
+                &b.neighbors[i * k..(i + 1) * k],
+                &want[..],
+                "{name}: face {i}"
+            );
+        }
+        let (_, aref) = r.f64s("area");
+        for (i, &want) in aref.iter().enumerate() {
+            assert!(within(b.area[i] as f64, want, 1e-6), "{name}: area {i}");
+        }
+
+        // Corners to 1e-6. The OBJ loader reads coordinates as f32 (tobj), so far from the
+        // origin (COSEG chairs sit near x = -6, z = 7 with a half extent of 0.5) a corner is
+        // off by up to ~1e-6 of the half extent, and a normal by that over the triangle's
+        // smallest height h: |dn| <= 1e-6 / h.
+        let (_, fref) = r.f64s("features");
+        for i in 0..f {
+            let (row, want) = (&b.features[i * d..i * d + 12], &fref[i * d..i * d + 12]);
+            let side = |p: usize, q: usize| {
+                (0..3)
+                    .map(|k| (want[3 * p + k] - want[3 * q + k]).powi(2))
+                    .sum::<f64>()
+                    .sqrt()
+            };
+            let h = 2.0 * aref[i] / side(0, 1).max(side(1, 2)).max(side(2, 0));
+            for c in 0..12 {
+                let err = (row[c] as f64 - want[c]).abs();
+                let (tol, w) = if c < 9 { (1e-6, 0) } else { (1e-6 / h, 1) };
+                assert!(err <= tol, "{name}: [{i}, {c}] {} vs {}", row[c], want[c]);
+                worst_feature[w] = worst_feature[w].max(if c < 9 { err } else { err * h });
+            }
+        }
+
+        // Eigenvectors column by column, each with the reference's sign (largest-magnitude
+        // entry positive). They depend on the dual graph alone, so the f32 coordinates do not
+        // touch them: only the f32 rounding of the stored values remains.
+        for j in 0..16 {
+            let diff = (0..f)
+                .map(|i| (b.features[i * d + 12 + j] as f64 - fref[i * d + 12 + j]).abs())
+                .fold(0.0, f64::max);
+            assert!(
+                diff <= 1e-6,
+                "{name}: eigenvector column {j} off by {diff:.2e}"
+            );
+            worst_column = worst_column.max(diff);
+        }
+
+        // Ward partition, numbered by each cluster's smallest face as the bundle stores it.
+        let (_, ward) = r.i64s("ward");
+        let want: Vec<i64> = canonical(&ward).iter().map(|&c| c as i64).collect();
+        assert_eq!(&b.cluster[..f], &want[..], "{name}: Ward partition");
+        let (_, labels) = r.i64s("face_labels");
+        assert_eq!(&b.labels[..f], &labels[..], "{name}: labels");
+    }
+    eprintln!(
+        "prep bundles: corners off by {:.2e} at most, normals by {:.2e} / h, eigenvectors by {:.2e}",
+        worst_feature[0], worst_feature[1], worst_column
     );
 }

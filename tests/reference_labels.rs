@@ -1,19 +1,11 @@
 //! MeshCNN edge order and edge -> face labels against the numpy reference files
-//! (../shared/reference, every file).
+//! (fixtures/reference, every file).
+
+mod common;
 
 use met::dataset::{meshcnn_edges, Dataset};
 use safetensors::SafeTensors;
-use std::path::{Path, PathBuf};
-
-fn shared() -> PathBuf {
-    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared");
-    assert!(
-        p.join("reference").is_dir() && p.join("data").is_dir(),
-        "test data missing: {} must hold data/ and reference/",
-        p.display()
-    );
-    p
-}
+use std::path::Path;
 
 fn i64s(st: &SafeTensors, name: &str) -> (Vec<usize>, Vec<i64>) {
     let t = st.tensor(name).unwrap();
@@ -27,24 +19,18 @@ fn i64s(st: &SafeTensors, name: &str) -> (Vec<usize>, Vec<i64>) {
 
 #[test]
 fn edges_and_face_labels_match_reference() {
-    let shared = shared();
-    let mut files: Vec<PathBuf> = std::fs::read_dir(shared.join("reference"))
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|e| e == "safetensors"))
-        .collect();
-    files.sort();
-    assert!(files.len() >= 12, "expected the 12 reference files");
+    let files = common::reference_files();
+    let data = common::reference_data();
     let mut datasets = std::collections::HashMap::new();
     for file in &files {
         let bytes = std::fs::read(file).unwrap();
         let (_, header) = SafeTensors::read_metadata(&bytes).unwrap();
         let mesh_rel = header.metadata().as_ref().unwrap()["mesh"].clone();
         let st = SafeTensors::deserialize(&bytes).unwrap();
-        let mesh_path = shared.join("data").join(&mesh_rel);
+        let mesh_path = data.join(&mesh_rel);
         // <set>/<split>/<stem>.obj
         let set = Path::new(&mesh_rel).components().next().unwrap();
-        let set_dir = shared.join("data").join(set);
+        let set_dir = data.join(set);
         let ds = datasets
             .entry(set_dir.clone())
             .or_insert_with(|| Dataset::open(&set_dir).unwrap());

@@ -6,23 +6,13 @@ use met::mesh::clean::{clean, edge_manifold_stats, triangulate};
 use met::mesh::simplify::simplify;
 use met::mesh::transfer::{transfer_labels, FaceLocator};
 use met::mesh::{self, Mesh};
-use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-#[path = "common/subdivide.rs"]
-mod subdivide;
-use subdivide::subdivide;
+mod common;
+use common::{fixture as data, subdivide_labelled as subdivide};
 
 const MAX_V: usize = 1200;
 const MAX_F: usize = 2412;
-
-fn data(rel: &str) -> PathBuf {
-    let p = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared/data")
-        .join(rel);
-    assert!(p.exists(), "test data missing: {}", p.display());
-    p
-}
 
 /// Simplify, transfer, and check limits, manifoldness and label agreement.
 fn check(name: &str, input: &Mesh, labels: &[i64]) {
@@ -46,10 +36,10 @@ fn check(name: &str, input: &Mesh, labels: &[i64]) {
         "{name}: only {} faces",
         s.faces.len()
     );
+    // Every input here is edge-manifold, so any non-manifold edge out is one simplify made.
+    assert_eq!(nm_in, 0, "{name}: the input has non-manifold edges");
     let (nm_out, _) = edge_manifold_stats(&s.faces);
-    if nm_in == 0 {
-        assert_eq!(nm_out, 0, "{name}: simplification made non-manifold edges");
-    }
+    assert_eq!(nm_out, 0, "{name}: simplification made non-manifold edges");
     assert!(s
         .faces
         .iter()
@@ -73,8 +63,9 @@ fn check(name: &str, input: &Mesh, labels: &[i64]) {
         t_all.as_secs_f64() * 1e3,
         100.0 * share
     );
+    // README: >= 99.5% of the input area keeps its label.
     assert!(
-        share >= 0.9,
+        share >= 0.995,
         "{name}: only {:.1}% of the area agrees",
         100.0 * share
     );
@@ -108,15 +99,20 @@ fn coseg_chairs_full_resolution() {
             .iter()
             .map(|&t| labels[tri.tri_to_input[t as usize] as usize])
             .collect();
-        if c.mesh.faces.len() > MAX_F || c.mesh.vertices.len() > MAX_V {
-            check(&item.source, &c.mesh, &cl);
-        }
+        // All three are over the limits (2560, 5232 and 20602 faces), so each is simplified.
+        assert!(
+            c.mesh.faces.len() > MAX_F || c.mesh.vertices.len() > MAX_V,
+            "{}: {} faces, not over the limits",
+            item.source,
+            c.mesh.faces.len()
+        );
+        check(&item.source, &c.mesh, &cl);
     }
 }
 
 #[test]
 fn subdivided_alien_24k_faces() {
-    let ds = Dataset::open(&data("coseg_aliens")).unwrap();
+    let ds = Dataset::open(&data("meshcnn/coseg_aliens")).unwrap();
     let item = ds.items.iter().find(|i| i.stem == "1").unwrap();
     let input = mesh::load(&item.mesh).unwrap();
     let labels = ds.read_labels(item, &input).unwrap();
@@ -145,7 +141,7 @@ fn subdivided_chair_41k_faces() {
 
 #[test]
 fn small_mesh_is_not_simplified() {
-    let m = mesh::load(&data("coseg_vases/train/0001.obj")).unwrap();
+    let m = mesh::load(&data("meshcnn/coseg_vases/train/0001.obj")).unwrap();
     let t = triangulate(&m);
     assert_eq!(simplify(&t.mesh, MAX_V, MAX_F).unwrap(), t.mesh);
 }

@@ -1,8 +1,8 @@
 //! `met train` on a synthetic prepared set: outputs, --resume after a stop, a NaN stop that
 //! keeps the last good checkpoint, and `met eval` on the result.
 
-mod train_common;
-use train_common::*;
+mod common;
+use common::*;
 
 fn lines(p: &std::path::Path) -> Vec<serde_json::Value> {
     std::fs::read_to_string(p)
@@ -170,4 +170,112 @@ fn train_resume_nan_and_eval() {
     assert_eq!(r["per_mesh"].as_array().unwrap().len(), 2);
     assert!(r["soft_edge_accuracy"].is_null());
     assert!(stderr(&o).contains("area-weighted face accuracy"));
+}
+
+/// The variables of a model or optimiser file, by name.
+fn tensors(p: &std::path::Path) -> std::collections::BTreeMap<String, Vec<f32>> {
+    candle_core::safetensors::load(p, &candle_core::Device::Cpu)
+        .unwrap()
+        .into_iter()
+        .map(|(k, t)| (k, t.flatten_all().unwrap().to_vec1::<f32>().unwrap()))
+        .collect()
+}
+
+/// Largest |a - b| over every variable; both files must hold the same variables and shapes.
+fn max_diff(a: &std::path::Path, b: &std::path::Path) -> f32 {
+    let (a, b) = (tensors(a), tensors(b));
+    assert_eq!(a.keys().collect::<Vec<_>>(), b.keys().collect::<Vec<_>>());
+    let mut worst = 0f32;
+    for (k, x) in &a {
+        assert_eq!(x.len(), b[k].len(), "{k}");
+        for (p, q) in x.iter().zip(&b[k]) {
+            worst = worst.max((p - q).abs());
+        }
+    }
+    worst
+}
+
+#[test]
+fn resume_equals_an_uninterrupted_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = synthetic_data(dir.path(), 8, 2);
+    let cfg = tiny_config(dir.path());
+    let train = |run: &std::path::Path, epochs: &str, resume: bool| {
+        let mut args = vec![
+            "train",
+            "--data",
+            s(&data),
+            "--out",
+            s(run),
+            "--epochs",
+            epochs,
+            "--batch-size",
+            "3",
+            "--micro-batch",
+            "2",
+            "--lr",
+            "3e-3",
+            "--seed",
+            "7",
+        ];
+        if resume {
+            args.push("--resume");
+        } else {
+            args.extend(["--config", s(&cfg)]);
+        }
+        let o = met(&args);
+        assert!(o.status.success(), "{}", stderr(&o));
+    };
+    let (whole, split) = (dir.path().join("whole"), dir.path().join("split"));
+    train(&whole, "3", false);
+    train(&split, "1", false);
+    let epoch1 = dir.path().join("epoch1.safetensors");
+    std::fs::copy(split.join("last/model.safetensors"), &epoch1).unwrap();
+    train(&split, "3", true);
+    // Weights and AdamW moments: per-epoch seeds make the two runs the same computation.
+    for f in ["model.safetensors", "optimizer.safetensors"] {
+        let d = max_diff(&whole.join("last").join(f), &split.join("last").join(f));
+        assert!(d <= 1e-6, "last/{f}: resumed run differs by {d:e}");
+    }
+    let (mw, ms) = (
+        lines(&whole.join("metrics.jsonl")),
+        lines(&split.join("metrics.jsonl")),
+    );
+    assert_eq!(mw.len(), 3);
+    assert_eq!(ms.len(), 3);
+    for (a, b) in mw.iter().zip(&ms) {
+        for k in ["train_loss", "val_loss", "val_accuracy"] {
+            let (x, y) = (a[k].as_f64().unwrap(), b[k].as_f64().unwrap());
+            assert!(
+                (x - y).abs() <= 1e-6,
+                "epoch {}: {k} {x} vs {y}",
+                a["epoch"]
+            );
+        }
+    }
+    // best/ is the first epoch with the highest validation accuracy, and holds its weights.
+    let acc: Vec<f64> = mw
+        .iter()
+        .map(|l| l["val_accuracy"].as_f64().unwrap())
+        .collect();
+    let best = (0..3).fold(0, |b, i| if acc[i] > acc[b] { i } else { b }) + 1;
+    let st: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(split.join("best/state.json")).unwrap())
+            .unwrap();
+    assert_eq!(st["epoch"], best as u64, "val accuracies {acc:?}");
+    assert_eq!(st["val_accuracy"].as_f64(), Some(acc[best - 1]));
+    let at_best = match best {
+        1 => epoch1,
+        3 => whole.join("last/model.safetensors"),
+        _ => {
+            let two = dir.path().join("two");
+            train(&two, "2", false);
+            two.join("last/model.safetensors")
+        }
+    };
+    let d = max_diff(&split.join("best/model.safetensors"), &at_best);
+    assert!(
+        d <= 1e-6,
+        "best/ differs from epoch {best}'s weights by {d:e}"
+    );
 }

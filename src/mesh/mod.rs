@@ -13,6 +13,7 @@ pub mod off;
 pub mod ply;
 pub mod simplify;
 pub mod stl;
+pub mod subdivide;
 pub mod transfer;
 
 use crate::error::{Error, Result};

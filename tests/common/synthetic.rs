@@ -1,13 +1,10 @@
-//! Shared helpers of the train/eval/predict integration tests: a synthetic prepared data set
-//! (bumpy grids labelled by side, small enough that a forward pass takes milliseconds) and a
-//! runner for the `met` binary.
-#![allow(dead_code)]
+//! A synthetic prepared data set for the train/eval tests: bumpy grids labelled by side, small
+//! enough that a forward pass takes milliseconds.
 
 use met::bundle::{Bundle, BundleMeta};
 use met::prep::{Manifest, PrepSettings};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::process::Output;
 
 pub const E: usize = 4;
 pub const PAD: usize = 160;
@@ -178,56 +175,4 @@ pub fn tiny_config(dir: &Path) -> PathBuf {
     let p = dir.join("tiny.json");
     std::fs::write(&p, r#"{"d_t": 32, "d_p": 32, "layers": 1, "heads": 2}"#).unwrap();
     p
-}
-
-/// Run the `met` binary.
-pub fn met(args: &[&str]) -> Output {
-    std::process::Command::new(env!("CARGO_BIN_EXE_met"))
-        .args(args)
-        .output()
-        .expect("cannot run the met binary")
-}
-
-pub fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-/// Assert a run failed with one line on stderr that contains every one of `needles`.
-pub fn assert_fails_with(o: &Output, needles: &[&str]) {
-    let err = stderr(o);
-    assert!(
-        !o.status.success(),
-        "expected failure, got success; stderr: {err}"
-    );
-    assert_eq!(
-        err.trim_end().lines().count(),
-        1,
-        "stderr is not one line: {err}"
-    );
-    assert!(err.starts_with("met: "), "{err}");
-    assert!(!err.contains("panicked"), "{err}");
-    for n in needles {
-        assert!(err.contains(n), "stderr lacks `{n}`: {err}");
-    }
-}
-
-pub fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
-}
-
-/// Assert a run failed part-way: its last stderr line is the error, with every one of `needles`.
-pub fn assert_stopped_with(o: &Output, needles: &[&str]) {
-    let err = stderr(o);
-    assert!(
-        !o.status.success(),
-        "expected failure, got success; stderr: {err}"
-    );
-    let last = err.trim_end().lines().last().unwrap_or("");
-    assert!(
-        last.starts_with("met: ") && !err.contains("panicked"),
-        "{err}"
-    );
-    for n in needles {
-        assert!(last.contains(n), "last stderr line lacks `{n}`: {err}");
-    }
 }

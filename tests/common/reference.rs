@@ -1,14 +1,12 @@
-//! Shared helpers of the model tests: real bundles built straight from the reference files of
-//! ../shared/reference (so the model tests do not depend on the prep pipeline), seeded models,
-//! a loss and comparisons.
-#![allow(dead_code)]
+//! The model tests' inputs: real bundles built straight from the reference files (so the model
+//! tests do not depend on the prep pipeline), seeded models, a loss and comparisons.
 
+use super::data::reference_dir;
 use candle_core::{DType, Device, Result, Tensor};
 use candle_nn::{VarBuilder, VarMap};
 use met::bundle::{Bundle, BundleMeta};
 use met::model::{seeded_init, Attention, Batch, Config, MeT};
 use safetensors::SafeTensors;
-use std::path::{Path, PathBuf};
 
 /// One reference mesh per MeshCNN set, and the others.
 pub const CHAIRS: &str = "coseg_chairs__0001";
@@ -16,16 +14,6 @@ pub const VASES: &str = "coseg_vases__0001";
 pub const ALIENS: &str = "coseg_aliens__1";
 pub const HUMAN: &str = "human_seg__faust__tr_reg_000";
 pub const EVERY_SET: [&str; 4] = [CHAIRS, VASES, ALIENS, HUMAN];
-
-pub fn reference_dir() -> PathBuf {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/reference");
-    assert!(
-        dir.is_dir(),
-        "reference data missing: {} (the model tests need ../shared/reference)",
-        dir.display()
-    );
-    dir
-}
 
 fn f64s(st: &SafeTensors, name: &str) -> Vec<f64> {
     let t = st
@@ -151,10 +139,10 @@ pub fn accuracy(logits: &Tensor, bundles: &[&Bundle]) -> f64 {
     let pred: Vec<Vec<u32>> = logits.argmax(2).unwrap().to_vec2().unwrap();
     let (mut ok, mut all) = (0usize, 0usize);
     for (m, x) in bundles.iter().enumerate() {
-        for i in 0..x.n {
+        for (i, &p) in pred[m].iter().enumerate().take(x.n) {
             if x.valid[i] == 1 && x.labels[i] >= 0 {
                 all += 1;
-                ok += (pred[m][i] as i64 == x.labels[i]) as usize;
+                ok += (p as i64 == x.labels[i]) as usize;
             }
         }
     }
@@ -164,6 +152,7 @@ pub fn accuracy(logits: &Tensor, bundles: &[&Bundle]) -> f64 {
 /// Values of the real-face rows of logits [B, N, C], flattened.
 pub fn real_rows(logits: &Tensor, bundles: &[&Bundle]) -> Vec<f32> {
     let v: Vec<Vec<Vec<f32>>> = logits.to_vec3().unwrap();
+    assert_eq!(v.len(), bundles.len());
     let mut out = Vec::new();
     for (rows, x) in v.iter().zip(bundles) {
         for row in &rows[..x.meta.num_faces] {
