@@ -151,7 +151,7 @@ pub static APPLIES: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUs
 /// eigenvalue, seen only once by a single start vector), blocks of [`lanczos::MAX_BLOCK`].
 fn sparse(lap: &Laplacian, k: usize) -> Option<(Vec<f64>, Vec<Vec<f64>>, usize)> {
     let mut op = lanczos::ShiftInvert::new(lap, SHIFT)?;
-    let mut rng = SplitMix(0x5EED_0F_3E7);
+    let mut rng = SplitMix(0x0005_EED0_F3E7);
     for block in [1, lanczos::MAX_BLOCK] {
         let Some(vecs) = lanczos::largest(&mut op, k, block, &mut || rng.uniform()) else {
             continue;
@@ -179,7 +179,7 @@ fn checked_pairs(lap: &Laplacian, vecs: Vec<Vec<f64>>) -> Option<(Vec<f64>, Vec<
     let mut pairs = Vec::with_capacity(vecs.len());
     for mut x in vecs {
         let norm = x.iter().map(|v| v * v).sum::<f64>().sqrt();
-        if !(norm > 0.5) {
+        if norm.is_nan() || norm <= 0.5 {
             return None;
         }
         x.iter_mut().for_each(|v| *v /= norm);
@@ -191,7 +191,7 @@ fn checked_pairs(lap: &Laplacian, vecs: Vec<Vec<f64>>) -> Option<(Vec<f64>, Vec<
             .map(|(a, b)| (b - lambda * a).powi(2))
             .sum::<f64>()
             .sqrt();
-        if !(residual <= RESIDUAL_MAX) || !lambda.is_finite() {
+        if residual.is_nan() || residual > RESIDUAL_MAX || !lambda.is_finite() {
             return None;
         }
         pairs.push((lambda, x));

@@ -119,8 +119,7 @@ impl<'a, 'g> ShiftInvert<'a, 'g> {
         };
         let (col_ptr, row_idx) = (s.col_ptr(), s.row_idx());
         let mut negative = 0;
-        for j in 0..self.lap.dim() {
-            let at = col_ptr[j];
+        for (j, &at) in col_ptr.iter().take(self.lap.dim()).enumerate() {
             if row_idx.get(at) != Some(&j) {
                 return None; // not the layout we rely on
             }

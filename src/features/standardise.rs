@@ -24,7 +24,7 @@ pub fn standardise(vertices: &[[f64; 3]]) -> crate::Result<Vec<[f64; 3]>> {
     let centre = [0, 1, 2].map(|a| (lo[a] + hi[a]) / 2.0);
     let scale = (0..3).map(|a| hi[a] - lo[a]).fold(0.0f64, f64::max) / 2.0;
     // A zero (or subnormal) extent would turn every coordinate into inf/NaN.
-    if !(scale > f64::MIN_POSITIVE) {
+    if scale.is_nan() || scale <= f64::MIN_POSITIVE {
         return Err(crate::Error::invalid(
             "mesh bounding box has zero extent (all vertices coincide); cannot standardise",
         ));
