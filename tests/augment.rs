@@ -61,7 +61,7 @@ fn augmentation_is_one_rigid_motion_and_scale() {
     let pairs = orig.neighbors[..f * k].iter().filter(|&&j| j >= 0).count();
     assert_eq!(shared.len(), 2 * pairs);
 
-    for rotate in [Rotation::None, Rotation::Up, Rotation::So3] {
+    for rotate in [Rotation::None, Rotation::Up, Rotation::Axes, Rotation::So3] {
         let settings = AugmentSettings {
             rotate,
             ..AugmentSettings::default()
@@ -112,7 +112,7 @@ fn augmentation_is_one_rigid_motion_and_scale() {
                         assert!((up(&after, i) - s * up(&before, i)).abs() <= 1e-5);
                     }
                 }
-                Rotation::So3 => {}
+                Rotation::Axes | Rotation::So3 => {}
             }
             // Padding rows stay zero.
             let d = b.feature_dim();
