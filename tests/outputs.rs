@@ -4,12 +4,12 @@
 
 #[path = "common/meshes.rs"]
 mod meshes;
-mod train_common;
+mod common;
 use meshes::*;
 use met::mesh::InputMesh;
 use met::output::{self, class_color, ColorMode, Labelled};
 use std::path::PathBuf;
-use train_common::{assert_fails_with, met, s, stderr};
+use common::{assert_fails_with, met, s, stderr};
 
 fn classes3() -> Vec<String> {
     ["low part", "middle", "high"].map(String::from).to_vec()

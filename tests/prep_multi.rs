@@ -3,11 +3,11 @@
 
 #[path = "common/meshes.rs"]
 mod meshes;
-mod train_common;
+mod common;
 use meshes::*;
 use met::prep::Manifest;
 use std::path::Path;
-use train_common::{met, s, stderr};
+use common::{met, s, stderr};
 
 fn link_or_copy(from: &Path, to: &Path) {
     #[cfg(unix)]
