@@ -2,6 +2,7 @@
 //! comments (which are its `--help`) live beside its implementation in `met::<subcommand>`.
 
 use clap::{Parser, Subcommand};
+use std::process::ExitCode;
 
 /// Segment 3D triangle meshes into semantic parts with MeT, the graph transformer of
 /// Vecchio et al.
@@ -30,8 +31,17 @@ enum Command {
     Models(met::builtin::ModelsArgs),
 }
 
-fn main() -> anyhow::Result<()> {
+fn main() -> ExitCode {
     let cli = Cli::parse();
+    // No output of this command may overwrite a file it read (met::atomic).
+    met::atomic::protect_inputs();
+    if matches!(
+        cli.command,
+        Command::Train(_) | Command::Eval(_) | Command::Predict(_)
+    ) {
+        // Process-wide allocator settings for candle's per-op buffers (met::model::alloc).
+        met::model::alloc::tune_malloc();
+    }
     let result = match &cli.command {
         Command::Prep(a) => met::prep::run(a),
         Command::Inspect(a) => met::inspect::run(a),
@@ -41,10 +51,14 @@ fn main() -> anyhow::Result<()> {
         Command::Plot(a) => met::plot::run(a),
         Command::Models(a) => met::builtin::run(a),
     };
-    if let Err(e) = result {
-        // One line, naming the file and the problem; no backtrace for user errors.
-        eprintln!("met: {e}");
-        std::process::exit(1);
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        // `met eval ... | head`: the reader has what it wanted.
+        Err(e) if e.is_closed_stdout() => ExitCode::SUCCESS,
+        Err(e) => {
+            // Once, on one line, with its causes; no backtrace for user errors.
+            eprintln!("met: {}", met::error::report(&e));
+            ExitCode::FAILURE
+        }
     }
-    Ok(())
 }

@@ -5,6 +5,7 @@
 //! never stored: they are rebuilt from `neighbors`, `cluster` and `valid` when a batch is built.
 
 use crate::error::{Error, Result};
+use crate::limits::{MAX_BUNDLE_BYTES, MAX_CLASSES, MAX_EIGENVECTORS, MAX_FACES};
 use safetensors::tensor::{Dtype, SafeTensors, TensorView};
 use std::collections::HashMap;
 use std::path::Path;
@@ -58,24 +59,48 @@ pub struct Bundle {
 impl Bundle {
     /// Width of a feature row, 12 + E.
     pub fn feature_dim(&self) -> usize {
-        12 + self.meta.eigenvectors
+        crate::features::feature_width(self.meta.eigenvectors)
     }
 
     pub fn num_faces(&self) -> usize {
         self.meta.num_faces
     }
 
-    /// Check that every tensor has the shape the schema and the metadata say.
-    pub fn validate(&self) -> std::result::Result<(), String> {
-        let (n, k, f, d) = (self.n, self.k, self.meta.num_faces, self.feature_dim());
+    /// Check that every tensor has the shape the schema and the metadata say, and holds values
+    /// the model and the metrics can use: labels -1 or a class id below [`MAX_CLASSES`], finite
+    /// non-negative areas, finite coordinates and features, in-range indices. `path` names the
+    /// bundle in the error.
+    pub fn validate(&self, path: &Path) -> Result<()> {
+        self.check().map_err(|m| Error::input(path, format!("not a valid met bundle: {m}")))
+    }
+
+    fn check(&self) -> std::result::Result<(), String> {
+        let (n, k, f) = (self.n, self.k, self.meta.num_faces);
+        let (e, nv) = (self.meta.eigenvectors, self.meta.num_vertices);
+        // Sizes first, so that no product below can overflow.
+        if n > MAX_FACES || e > MAX_EIGENVECTORS || nv > 3 * MAX_FACES + 3 || k > MAX_FACES {
+            return Err(format!(
+                "N = {n}, K = {k}, E = {e} or {nv} vertices beyond the limits (N, K <= \
+                 {MAX_FACES}, E <= {MAX_EIGENVECTORS})"
+            ));
+        }
+        if f == 0 || f > n {
+            return Err(format!("num_faces {f} must lie in 1..={n} (the padded size)"));
+        }
+        if self.meta.num_clusters == 0 || self.meta.num_clusters > f {
+            return Err(format!(
+                "num_clusters {} must lie in 1..={f} (the face count)",
+                self.meta.num_clusters
+            ));
+        }
         let checks = [
-            ("features", self.features.len(), n * d),
+            ("features", self.features.len(), n * self.feature_dim()),
             ("neighbors", self.neighbors.len(), n * k),
             ("cluster", self.cluster.len(), n),
             ("valid", self.valid.len(), n),
             ("area", self.area.len(), n),
             ("labels", self.labels.len(), n),
-            ("vertices", self.vertices.len(), self.meta.num_vertices * 3),
+            ("vertices", self.vertices.len(), nv * 3),
             ("faces", self.faces.len(), f * 3),
         ];
         for (name, got, want) in checks {
@@ -83,18 +108,25 @@ impl Bundle {
                 return Err(format!("tensor `{name}` has {got} values, expected {want}"));
             }
         }
-        if f > n {
-            return Err(format!("num_faces {f} exceeds padded size {n}"));
-        }
         let m = self.meta.num_clusters as i64;
         for i in 0..n {
             let real = i < f;
-            if (self.valid[i] == 1) != real {
-                return Err(format!("`valid` must mark exactly the first {f} rows"));
+            if (self.valid[i] == 1) != real || self.valid[i] > 1 {
+                return Err(format!("`valid` must be 1 on exactly the first {f} rows, else 0"));
             }
             let c = self.cluster[i];
             if real && !(0..m).contains(&c) || !real && c != -1 {
                 return Err(format!("cluster id {c} of row {i} out of range 0..{m}"));
+            }
+            let l = self.labels[i];
+            if real && !(-1..MAX_CLASSES as i64).contains(&l) || !real && l != -1 {
+                return Err(format!(
+                    "label {l} of row {i}: labels are -1 (none) or 0..{MAX_CLASSES}"
+                ));
+            }
+            let a = self.area[i];
+            if !(a.is_finite() && a >= 0.0) {
+                return Err(format!("area {a} of row {i} is not a finite non-negative number"));
             }
             for &j in &self.neighbors[i * k..(i + 1) * k] {
                 if j < -1 || j >= f as i64 {
@@ -102,8 +134,14 @@ impl Bundle {
                 }
             }
         }
+        if let Some(&v) = self.faces.iter().find(|&&v| !(0..nv as i64).contains(&v)) {
+            return Err(format!("face index {v} out of range 0..{nv}"));
+        }
         if self.features.iter().any(|x| !x.is_finite()) {
             return Err("features hold NaN or infinite values".into());
+        }
+        if self.vertices.iter().any(|x| !x.is_finite()) {
+            return Err("vertices hold NaN or infinite values".into());
         }
         Ok(())
     }
@@ -186,7 +224,7 @@ impl Bundle {
 
     /// Write the bundle atomically (temp file + rename).
     pub fn save(&self, path: &Path) -> Result<()> {
-        self.validate().map_err(|e| Error::input(path, e))?;
+        self.validate(path)?;
         crate::atomic::write_bytes(path, &self.to_bytes()?)
     }
 
@@ -252,19 +290,22 @@ impl Bundle {
             faces: from_le(tensor("faces", Dtype::I64, 2)?.1, i64::from_le_bytes),
             meta,
         };
-        if fs[1] != b.feature_dim() {
+        if b.meta.eigenvectors > MAX_EIGENVECTORS || fs[1] != b.feature_dim() {
             return Err(bad(format!(
                 "features have {} columns, metadata says 12 + {}",
                 fs[1], b.meta.eigenvectors
             )));
         }
-        b.validate().map_err(bad)?;
+        b.validate(path)?;
         Ok(b)
     }
 
-    /// Read and validate a bundle file.
+    /// Read and validate a bundle file (header first: a file that is no bundle, or larger than
+    /// [`MAX_BUNDLE_BYTES`], is refused before its data is read). The file is an input of the
+    /// run from then on ([`crate::atomic::note_input`]).
     pub fn load(path: &Path) -> Result<Self> {
-        let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+        let bytes = crate::atomic::read_safetensors(path, MAX_BUNDLE_BYTES, "met bundle")?;
+        crate::atomic::note_input(path);
         Self::from_bytes(&bytes, path)
     }
 }
@@ -287,7 +328,7 @@ pub(crate) mod tests {
     /// A two-triangle strip padded to N = 4, two clusters.
     pub fn strip_bundle() -> Bundle {
         let e = 2;
-        let (n, k, d) = (4, 3, 12 + e);
+        let (n, k, d) = (4, 3, crate::features::feature_width(e));
         let mut features = vec![0f32; n * d];
         for (i, x) in features.iter_mut().take(2 * d).enumerate() {
             *x = (i as f32 * 0.37).sin();

@@ -9,6 +9,7 @@
 
 use crate::bundle::Bundle;
 use crate::error::{Error, Result};
+use crate::limits::MAX_WEIGHTS_BYTES;
 use crate::model::{Attention, Config, MeT};
 use crate::prep::PrepSettings;
 use candle_core::{DType, Device, Tensor};
@@ -153,10 +154,17 @@ pub fn write_dir(dir: &Path, fill: impl FnOnce(&Path) -> Result<()>) -> Result<(
 
 /// Serialise named tensors to safetensors bytes (sorted by name, so files are reproducible).
 pub fn tensors_to_bytes(tensors: &[(String, Tensor)]) -> Result<Vec<u8>> {
+    tensors_to_bytes_with(tensors, None)
+}
+
+fn tensors_to_bytes_with(
+    tensors: &[(String, Tensor)],
+    metadata: Option<HashMap<String, String>>,
+) -> Result<Vec<u8>> {
     let mut sorted: Vec<&(String, Tensor)> = tensors.iter().collect();
     sorted.sort_by(|a, b| a.0.cmp(&b.0));
     let views = sorted.iter().map(|(k, t)| (k.as_str(), t));
-    safetensors::serialize(views, None)
+    safetensors::serialize(views, metadata)
         .map_err(|e| Error::invalid(format!("safetensors serialisation: {e}")))
 }
 
@@ -172,7 +180,9 @@ pub fn varmap_tensors(varmap: &VarMap) -> Vec<(String, Tensor)> {
 /// [`write_dir`]; each file is itself written atomically).
 pub fn write_model_files(dir: &Path, info: &ModelInfo, varmap: &VarMap) -> Result<()> {
     crate::atomic::write_json(&dir.join(CONFIG_FILE), info)?;
-    let bytes = tensors_to_bytes(&varmap_tensors(varmap))?;
+    let config = serde_json::to_string(&info.model).map_err(|e| Error::invalid(e.to_string()))?;
+    let metadata = HashMap::from([(CONFIG_KEY.to_string(), config)]);
+    let bytes = tensors_to_bytes_with(&varmap_tensors(varmap), Some(metadata))?;
     crate::atomic::write_bytes(&dir.join(WEIGHTS_FILE), &bytes)
 }
 
@@ -196,65 +206,164 @@ pub fn resolve(path: &Path) -> Result<PathBuf> {
     ))
 }
 
-/// Read `config.json` of a model directory.
+/// Read `config.json` of a model directory (an input of the run from then on).
 pub fn read_info(dir: &Path) -> Result<ModelInfo> {
     recover(dir)?;
     if !dir.is_dir() {
         return Err(Error::input(dir, "model directory not found"));
     }
     let path = dir.join(CONFIG_FILE);
-    let text = std::fs::read_to_string(&path).map_err(|e| Error::io(&path, e))?;
-    parse_info(&text, &path)
+    let bytes = crate::atomic::read_limited(&path, crate::atomic::MAX_JSON_BYTES)?;
+    crate::atomic::note_input(&path);
+    let text = std::str::from_utf8(&bytes)
+        .map_err(|_| Error::input(&path, "not a valid met model config: not UTF-8 text"))?;
+    parse_info(text, &path)
 }
 
-/// Parse and check the text of a `config.json`; `path` names it in errors.
+/// Parse and check the text of a model's `config.json`: format, version, class names, and the
+/// model config and prep settings within their limits. `path` names the file in errors.
 pub fn parse_info(text: &str, path: &Path) -> Result<ModelInfo> {
-    let path = path.to_path_buf();
-    let info: ModelInfo = serde_json::from_str(text)
-        .map_err(|e| Error::input(&path, format!("not a valid met model config: {e}")))?;
+    let bad = |msg: String| Error::input(path, msg);
+    let info: ModelInfo = serde_json::from_str(text).map_err(|e| {
+        bad(format!("not a valid met model config: {}", crate::error::one_line(e)))
+    })?;
     if info.format != FORMAT {
-        return Err(Error::input(&path, format!("format is not `{FORMAT}`")));
+        return Err(bad(format!("format is not `{FORMAT}`")));
     }
     if info.version > VERSION {
-        return Err(Error::input(
-            &path,
-            format!("model version {} is newer than this met", info.version),
-        ));
+        return Err(bad(format!("model version {} is newer than this met", info.version)));
     }
+    info.model.check().map_err(|e| bad(e.to_string()))?;
+    info.prep.check().map_err(|e| bad(format!("prep settings: {e}")))?;
     if info.classes.len() != info.model.num_classes {
-        return Err(Error::input(
-            &path,
-            format!(
-                "{} class names for a model with {} classes",
-                info.classes.len(),
-                info.model.num_classes
-            ),
-        ));
+        return Err(bad(format!(
+            "{} class names for a model with {} classes",
+            info.classes.len(),
+            info.model.num_classes
+        )));
     }
     Ok(info)
 }
 
-/// Read a safetensors file into named tensors on `device`, with a clear error if it is not one.
+/// Read a safetensors file (header first, at most [`MAX_WEIGHTS_BYTES`]) into named F32
+/// tensors on `device`, with a clear error if it is not one.
 pub fn read_tensors(path: &Path, device: &Device) -> Result<HashMap<String, Tensor>> {
-    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
-    safetensors::SafeTensors::deserialize(&bytes)
-        .map_err(|e| Error::input(path, format!("not a valid safetensors file: {e}")))?;
-    candle_core::safetensors::load_buffer(&bytes, device)
-        .map_err(|e| Error::input(path, format!("cannot read tensors: {e}")))
+    let bytes = crate::atomic::read_safetensors(path, MAX_WEIGHTS_BYTES, "safetensors file")?;
+    crate::atomic::note_input(path);
+    tensors_from_bytes(&bytes, path, device)
+}
+
+/// Named tensors of safetensors bytes, as F32; every one must be a float tensor (F32, F16 or
+/// BF16) with finite values (NaN weights would label every face 0 without complaint). `path`
+/// names the file in errors.
+pub fn tensors_from_bytes(
+    bytes: &[u8],
+    path: &Path,
+    device: &Device,
+) -> Result<HashMap<String, Tensor>> {
+    use safetensors::Dtype as D;
+    let bad = |msg: String| Error::input(path, msg);
+    let st = safetensors::SafeTensors::deserialize(bytes).map_err(|e| {
+        bad(format!("not a valid safetensors file: {}", crate::error::one_line(e)))
+    })?;
+    let mut out = HashMap::new();
+    for (name, view) in st.tensors() {
+        let dtype = match view.dtype() {
+            D::F32 => DType::F32,
+            D::F16 => DType::F16,
+            D::BF16 => DType::BF16,
+            other => return Err(bad(format!("tensor `{name}` is {other:?}, not a float tensor"))),
+        };
+        let read = |e: candle_core::Error| bad(format!("cannot read tensor `{name}`: {e}"));
+        // Checked on the host, before it goes to `device`.
+        let t = Tensor::from_raw_buffer(view.data(), dtype, view.shape(), &Device::Cpu)
+            .and_then(|t| t.to_dtype(DType::F32))
+            .map_err(read)?;
+        let values = t.flatten_all().and_then(|t| t.to_vec1::<f32>()).map_err(read)?;
+        if values.iter().any(|x| !x.is_finite()) {
+            return Err(bad(format!("tensor `{name}` holds NaN or infinite values")));
+        }
+        out.insert(name, t.to_device(device).map_err(read)?);
+    }
+    Ok(out)
 }
 
 /// Load a model directory (or a run folder's `best/`, see [`resolve`]) for inference.
 pub fn load(path: &Path, device: &Device) -> Result<LoadedModel> {
     let dir = resolve(path)?;
-    let dir = dir.as_path();
-    let info = read_info(dir)?;
-    let path = dir.join(WEIGHTS_FILE);
-    let tensors = read_tensors(&path, device)?;
-    from_tensors(info, tensors, &path, dir.display().to_string(), device)
+    let info = read_info(&dir)?;
+    let weights = dir.join(WEIGHTS_FILE);
+    let bytes = crate::atomic::read_safetensors(&weights, MAX_WEIGHTS_BYTES, "safetensors file")?;
+    crate::atomic::note_input(&weights);
+    model_from_bytes(info, &bytes, &weights, dir.display().to_string(), device)
+}
+
+/// The model of `config.json` (`info`) with the weights of `model.safetensors` (`bytes`):
+/// checks the config the weights were saved with, if they say ([`CONFIG_KEY`]), then
+/// [`tensors_from_bytes`] and [`from_tensors`]. `path` names the weights file in errors.
+pub fn model_from_bytes(
+    info: ModelInfo,
+    bytes: &[u8],
+    path: &Path,
+    origin: String,
+    device: &Device,
+) -> Result<LoadedModel> {
+    check_saved_config(&info, bytes, path)?;
+    let tensors = tensors_from_bytes(bytes, path, device)?;
+    from_tensors(info, tensors, path, origin, device)
+}
+
+/// Metadata key of `model.safetensors` holding the model config (JSON) the weights were
+/// trained with: fields that do not change any tensor's shape (`heads`) can only be checked
+/// against it. Files written before it existed have none and are taken as they are.
+pub const CONFIG_KEY: &str = "met_model_config";
+
+fn check_saved_config(info: &ModelInfo, bytes: &[u8], path: &Path) -> Result<()> {
+    let bad = |msg: String| Error::input(path, msg);
+    let (_, header) = safetensors::SafeTensors::read_metadata(bytes).map_err(|e| {
+        bad(format!("not a valid safetensors file: {}", crate::error::one_line(e)))
+    })?;
+    let Some(saved) = header.metadata().as_ref().and_then(|m| m.get(CONFIG_KEY)) else {
+        return Ok(());
+    };
+    let saved: serde_json::Value = serde_json::from_str(saved)
+        .map_err(|_| bad(format!("metadata `{CONFIG_KEY}` is not JSON")))?;
+    let given = serde_json::to_value(&info.model).map_err(|e| bad(e.to_string()))?;
+    if let Some(obj) = given.as_object() {
+        // Dropout only acts in training: a changed value is no mismatch for inference.
+        for (k, v) in obj.iter().filter(|(k, _)| *k != "dropout") {
+            if saved.get(k) != Some(v) {
+                let was = saved.get(k).map_or("nothing".to_string(), |s| s.to_string());
+                return Err(bad(format!(
+                    "the weights were trained with {k} {was}, but config.json says {v}; \
+                     config and weights do not belong together"
+                )));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Parse a whole model directory from the bytes of its two files (what [`load`] reads; the
+/// fuzz target's entry point). `dir` names the directory in errors.
+pub fn from_bytes(
+    config: &[u8],
+    weights: &[u8],
+    dir: &Path,
+    device: &Device,
+) -> Result<LoadedModel> {
+    let path = dir.join(CONFIG_FILE);
+    let text = std::str::from_utf8(config)
+        .map_err(|_| Error::input(&path, "not a valid met model config: not UTF-8 text"))?;
+    let info = parse_info(text, &path)?;
+    let weights_path = dir.join(WEIGHTS_FILE);
+    model_from_bytes(info, weights, &weights_path, dir.display().to_string(), device)
 }
 
 /// A model for inference from its config and weights (any float dtype; computed in f32).
-/// `path` names the weights in errors; `origin` says where the model came from.
+/// Each tensor the model asks for must be there with its shape, and each one there must be
+/// asked for (weights for 4 layers under a config of 2 would otherwise run 2 of them and say
+/// nothing). `path` names the weights in errors; `origin` says where the model came from.
 pub fn from_tensors(
     info: ModelInfo,
     tensors: HashMap<String, Tensor>,
@@ -266,15 +375,69 @@ pub fn from_tensors(
         .into_iter()
         .map(|(k, t)| Ok((k, t.to_dtype(DType::F32)?)))
         .collect::<Result<HashMap<_, _>>>()?;
-    let vb = VarBuilder::from_tensors(tensors, DType::F32, device);
-    let model = MeT::new(&info.model, vb)
-        .map_err(|e| Error::input(path, format!("weights do not fit config.json: {e}")))?;
+    let names: Vec<String> = tensors.keys().cloned().collect();
+    let backend = Recording {
+        tensors,
+        used: Default::default(),
+    };
+    let used = backend.used.clone();
+    let vb = VarBuilder::from_backend(Box::new(backend), DType::F32, device.clone());
+    let model = MeT::new(&info.model, vb).map_err(|e| {
+        Error::input(path, format!("weights do not fit config.json: {}", Error::from(e)))
+    })?;
+    let used = used.lock().unwrap_or_else(|e| e.into_inner());
+    if let Some(extra) = names.iter().find(|n| !used.contains(*n)) {
+        return Err(Error::input(
+            path,
+            format!(
+                "tensor `{extra}` is not part of the model config.json describes ({} layers, \
+                 d_t {}, d_p {}); config and weights do not belong together",
+                info.model.layers, info.model.d_t, info.model.d_p
+            ),
+        ));
+    }
+    drop(used);
     Ok(LoadedModel {
         info,
         model,
         origin,
     })
 }
+
+/// A tensor store that records which names the model asked for.
+struct Recording {
+    tensors: HashMap<String, Tensor>,
+    used: std::sync::Arc<std::sync::Mutex<std::collections::HashSet<String>>>,
+}
+
+impl candle_nn::var_builder::SimpleBackend for Recording {
+    fn get(
+        &self,
+        s: candle_core::Shape,
+        name: &str,
+        h: candle_nn::Init,
+        dtype: DType,
+        dev: &Device,
+    ) -> candle_core::Result<Tensor> {
+        self.used
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .insert(name.to_string());
+        candle_nn::var_builder::SimpleBackend::get(&self.tensors, s, name, h, dtype, dev)
+    }
+
+    fn get_unchecked(&self, name: &str, dtype: DType, dev: &Device) -> candle_core::Result<Tensor> {
+        self.used
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .insert(name.to_string());
+        self.tensors.get_unchecked(name, dtype, dev)
+    }
+
+    fn contains_tensor(&self, name: &str) -> bool {
+        self.tensors.contains_key(name)
+    }
+
 
 /// Overwrite the variables of `varmap` (already created by `MeT::new`) with saved tensors;
 /// every variable must be present with its shape. `path` names the file in errors.

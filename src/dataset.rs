@@ -405,19 +405,37 @@ fn parse_ints(text: &str) -> std::result::Result<Vec<i64>, String> {
         .enumerate()
         .filter(|(_, l)| !l.trim().is_empty())
         .map(|(i, l)| {
-            l.trim()
+            let v = l
+                .trim()
                 .parse::<i64>()
-                .map_err(|_| format!("line {}: `{}` is not an integer label", i + 1, l.trim()))
+                .map_err(|_| format!("line {}: `{}` is not an integer label", i + 1, l.trim()))?;
+            check_label(v).map_err(|m| format!("line {}: {m}", i + 1))
         })
         .collect()
+}
+
+/// A label id within -1..MAX_CLASSES: the class list is built from the largest id, so one
+/// stray large number would otherwise make a billion classes.
+fn check_label(v: i64) -> std::result::Result<i64, String> {
+    use crate::limits::MAX_CLASSES;
+    if (-1..MAX_CLASSES as i64).contains(&v) {
+        Ok(v)
+    } else {
+        Err(format!("label {v} outside -1..{MAX_CLASSES} (the most classes accepted)"))
+    }
 }
 
 /// Generic label file: `.json` holds a JSON array of integers, anything else one per line.
 fn read_generic(path: &Path) -> Result<Vec<i64>> {
     if has_ext(path, "json") {
         let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-        serde_json::from_str::<Vec<i64>>(&text)
-            .map_err(|e| Error::input(path, format!("expected a JSON array of integers: {e}")))
+        let labels = serde_json::from_str::<Vec<i64>>(&text)
+            .map_err(|e| Error::input(path, format!("expected a JSON array of integers: {e}")))?;
+        labels
+            .into_iter()
+            .enumerate()
+            .map(|(i, v)| check_label(v).map_err(|m| Error::input(path, format!("entry {i}: {m}"))))
+            .collect()
     } else {
         read_ints(path)
     }

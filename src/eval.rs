@@ -197,8 +197,7 @@ pub fn run(args: &EvalArgs) -> Result<()> {
         crate::plot::draw(path, size, &picture)?;
     }
     let json = serde_json::to_string_pretty(&report).map_err(|e| Error::invalid(e.to_string()))?;
-    println!("{json}");
-    Ok(())
+    crate::error::print(&format!("{json}\n"))
 }
 
 /// The readable summary printed on stderr.

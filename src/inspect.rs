@@ -16,8 +16,7 @@ pub struct InspectArgs {
 /// Run `met inspect`.
 pub fn run(args: &InspectArgs) -> Result<()> {
     let b = Bundle::load(&args.file)?;
-    print!("{}", describe(&b));
-    Ok(())
+    crate::error::print(&describe(&b))
 }
 
 /// The report `met inspect` prints.

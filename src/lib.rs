@@ -20,6 +20,7 @@ pub mod error;
 pub mod eval;
 pub mod features;
 pub mod inspect;
+pub mod limits;
 pub mod mesh;
 pub mod metrics;
 pub mod model;

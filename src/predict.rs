@@ -292,6 +292,21 @@ impl Targets {
         })
     }
 
+    /// Refuse two outputs on one file (`-o x.json --ply x.json`, or through a link): the
+    /// second would silently replace the first.
+    fn check_distinct(&self) -> Result<()> {
+        let mut all = vec![self.labels.clone()];
+        all.extend(self.glb.clone());
+        if let Some(p) = &self.obj {
+            all.extend([p.clone(), p.with_extension("mtl")]);
+        }
+        all.extend(self.ply.as_ref().map(|(p, _)| p.clone()));
+        all.extend(self.png.clone());
+        all.extend(self.text.as_ref().map(|(p, _)| p.clone()));
+        let refs: Vec<&Path> = all.iter().map(PathBuf::as_path).collect();
+        crate::atomic::check_distinct(&refs)
+    }
+
     /// A single mesh: labels.json at `-o`, bare flags beside it named after the mesh.
     fn single(args: &PredictArgs, mesh: &Path) -> Result<Self> {
         let dir = match args.output.parent() {
@@ -312,6 +327,7 @@ pub fn write_outputs(
     up: UpAxis,
     name: &str,
 ) -> Result<Vec<PathBuf>> {
+    t.check_distinct()?;
     let m = Labelled::new(input, &labels.labels, &labels.classes, &t.labels)?;
     crate::atomic::write_json(&t.labels, labels)?;
     let mut written = vec![t.labels.clone()];

@@ -53,9 +53,10 @@ pub struct Features {
     pub num_components: usize,
 }
 
-/// Width of a feature row: v1, v2, v3, normal, then E eigenvector entries.
-pub fn feature_width(settings: &FeatureSettings) -> usize {
-    12 + settings.eigenvectors
+/// Width of a feature row: v1, v2, v3, normal, then E eigenvector entries (12 + E). The one
+/// place that says so: bundles, prep and the model's `in_dim` all use it.
+pub fn feature_width(eigenvectors: usize) -> usize {
+    12 + eigenvectors
 }
 
 /// M = round(V / lambda) (ties to even, as Python's `round`), at least the number of
@@ -92,7 +93,7 @@ pub fn compute(mesh: &Mesh, settings: &FeatureSettings) -> crate::Result<Feature
     let spectrum = eigen::smallest_nontrivial(&lap, e)?;
 
     // rows t_i in f64: Ward runs on these, as sklearn ran on the float64 features.
-    let width = 12 + e;
+    let width = feature_width(e);
     let f = mesh.faces.len();
     let mut rows = vec![0.0f64; f * width];
     for (i, face) in mesh.faces.iter().enumerate() {

@@ -15,7 +15,10 @@ pub mod simplify;
 pub mod stl;
 pub mod transfer;
 
+pub(crate) use crate::error::one_line;
 use crate::error::{Error, Result};
+use crate::limits::{MAX_MESH_ELEMENTS, MAX_MESH_FILE_BYTES, MAX_POLYGON_CORNERS};
+use std::io::{BufRead, Read};
 use std::path::Path;
 
 /// A triangle mesh. Faces index `vertices`.
@@ -44,68 +47,115 @@ pub fn is_mesh_file(path: &Path) -> bool {
 }
 
 /// Read an OBJ, PLY (ascii or binary), OFF, STL (ascii or binary) or glTF (`.gltf`, `.glb`)
-/// file, chosen by extension, and check it: at least
-/// one face, every face with >= 3 vertices and in-range indices, finite coordinates.
+/// file, chosen by extension, and [`check`] it. The file is noted as an input of the run
+/// ([`crate::atomic::note_input`]), so no output of the same command can overwrite it. Files
+/// over [`MAX_MESH_FILE_BYTES`] are refused unread.
 pub fn load(path: &Path) -> Result<InputMesh> {
     let ext = path
         .extension()
         .and_then(|e| e.to_str())
         .map(|e| e.to_ascii_lowercase())
         .unwrap_or_default();
+    if !EXTENSIONS.contains(&ext.as_str()) {
+        return Err(Error::input(
+            path,
+            "unknown mesh format (expected .obj, .ply, .off, .stl, .gltf or .glb)",
+        ));
+    }
+    let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+    let meta = file.metadata().map_err(|e| Error::io(path, e))?;
+    if meta.is_dir() {
+        return Err(Error::input(path, "is a directory, not a mesh file"));
+    }
+    if meta.len() > MAX_MESH_FILE_BYTES {
+        return Err(Error::input(
+            path,
+            format!(
+                "{} bytes; the largest mesh file accepted is {}",
+                meta.len(),
+                crate::atomic::bytes_text(MAX_MESH_FILE_BYTES)
+            ),
+        ));
+    }
+    crate::atomic::note_input(path);
     let mesh = match ext.as_str() {
-        "obj" => obj::load(path)?,
-        "ply" => ply::load(path)?,
-        "off" => off::load(path)?,
         "stl" => stl::load(path)?,
+        // glTF may name buffers in other files beside it: read by path.
         "gltf" | "glb" => gltf::load(path)?,
         _ => {
-            return Err(Error::input(
-                path,
-                "unknown mesh format (expected .obj, .ply, .off, .stl, .gltf or .glb)",
-            ))
+            // A stream (FIFO, /dev/zero) has no length: stop reading it at the limit.
+            let reader = std::io::BufReader::new(file.take(MAX_MESH_FILE_BYTES));
+            return read(reader, &ext, path);
         }
     };
-    check(&mesh).map_err(|msg| Error::input(path, msg))?;
+    check(&mesh, path)?;
     Ok(mesh)
 }
 
-/// The checks every loader's output must pass; the message names the first problem found.
-pub fn check(mesh: &InputMesh) -> std::result::Result<(), String> {
-    if mesh.faces.is_empty() {
-        return Err("mesh has no faces".into());
+/// Parse mesh data in the format of extension `ext` ("obj", "ply", "off": the formats read
+/// from a stream) and [`check`] it; `path` names the mesh in errors.
+pub fn read(reader: impl BufRead, ext: &str, path: &Path) -> Result<InputMesh> {
+    let mesh = match ext {
+        "obj" => obj::read(reader, path)?,
+        "ply" => ply::read(reader, path)?,
+        "off" => off::read(reader, path)?,
+        _ => {
+            return Err(Error::input(
+                path,
+                format!("unknown mesh format `{ext}` (expected obj, ply or off)"),
+            ))
+        }
+    };
+    check(&mesh, path)?;
+    Ok(mesh)
+}
+
+/// Refuse a declared vertex or face count over [`MAX_MESH_ELEMENTS`] before reading any.
+pub(crate) fn check_count(count: usize, what: &str, path: &Path) -> Result<()> {
+    if count > MAX_MESH_ELEMENTS {
+        return Err(Error::input(
+            path,
+            format!("{count} {what}; at most {MAX_MESH_ELEMENTS} are accepted"),
+        ));
     }
-    if let Some(i) = mesh
-        .vertices
-        .iter()
-        .position(|v| v.iter().any(|x| !x.is_finite()))
-    {
-        return Err(format!("vertex {i} has a NaN or infinite coordinate"));
+    Ok(())
+}
+
+/// The checks every loader's output must pass: at least one face, at most
+/// [`MAX_MESH_ELEMENTS`] vertices and faces, 3 to [`MAX_POLYGON_CORNERS`] in-range vertex ids
+/// per face, coordinates within f32 range (the model computes in f32). The message names the
+/// first problem found.
+pub fn check(mesh: &InputMesh, path: &Path) -> Result<()> {
+    let bad = |msg: String| Err(Error::input(path, msg));
+    if mesh.faces.is_empty() {
+        return bad("mesh has no faces".into());
+    }
+    check_count(mesh.vertices.len(), "vertices", path)?;
+    check_count(mesh.faces.len(), "faces", path)?;
+    let in_range = |x: f64| x.abs() <= f32::MAX as f64;
+    if let Some(i) = mesh.vertices.iter().position(|v| !v.iter().all(|&x| in_range(x))) {
+        return bad(format!(
+            "vertex {i} has a coordinate that is NaN, infinite or beyond +-3.4e38 (f32 range)"
+        ));
     }
     let nv = mesh.vertices.len();
     for (i, f) in mesh.faces.iter().enumerate() {
         if f.len() < 3 {
-            return Err(format!(
-                "face {i} has {} vertices (at least 3 needed)",
+            return bad(format!("face {i} has {} vertices (at least 3 needed)", f.len()));
+        }
+        if f.len() > MAX_POLYGON_CORNERS {
+            return bad(format!(
+                "face {i} has {} vertices; at most {MAX_POLYGON_CORNERS} are accepted",
                 f.len()
             ));
         }
         if let Some(&v) = f.iter().find(|&&v| v as usize >= nv) {
-            return Err(format!(
+            return bad(format!(
                 "face {i} refers to vertex {v}, but the mesh has {nv} vertices"
             ));
         }
     }
     Ok(())
-}
-
-/// A parser's message on one line (some put the offending line on a line of its own).
-pub(crate) fn one_line(msg: impl std::fmt::Display) -> String {
-    msg.to_string()
-        .lines()
-        .map(str::trim)
-        .filter(|l| !l.is_empty())
-        .collect::<Vec<_>>()
-        .join(" ")
 }
 
 /// Triangle area.

@@ -3,6 +3,7 @@
 
 use super::InputMesh;
 use crate::error::{Error, Result};
+use std::io::BufRead;
 use std::path::Path;
 
 /// Read every object/group of an OBJ as one mesh, polygons in file order.
@@ -10,9 +11,8 @@ use std::path::Path;
 /// `tobj` numbers vertices per object in order of first use, so vertex ids can differ from the
 /// file's `v` order; geometry, face order and face corners (hence MeshCNN's edge order) are
 /// exactly the file's. Vertices shared by two objects come out duplicated; cleaning merges them.
-pub fn load(path: &Path) -> Result<InputMesh> {
-    let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
-    let mut reader = std::io::BufReader::new(file);
+/// `path` names the file in errors.
+pub fn read(mut reader: impl BufRead, path: &Path) -> Result<InputMesh> {
     let options = tobj::LoadOptions {
         single_index: false,
         triangulate: false,
@@ -23,7 +23,7 @@ pub fn load(path: &Path) -> Result<InputMesh> {
     let (models, _materials) = tobj::load_obj_buf(&mut reader, &options, |_| {
         Err(tobj::LoadError::OpenFileFailed)
     })
-    .map_err(|e| Error::input(path, format!("malformed OBJ: {}", super::one_line(e))))?;
+    .map_err(|e| Error::input(path, format!("malformed OBJ: {}", explain(e))))?;
     let mut mesh = InputMesh::default();
     for model in &models {
         let m = &model.mesh;
@@ -53,8 +53,25 @@ pub fn load(path: &Path) -> Result<InputMesh> {
             }
         }
     }
-    if mesh.vertices.is_empty() && mesh.faces.is_empty() {
-        return Err(Error::input(path, "empty OBJ: no vertices and no faces"));
+    if mesh.faces.is_empty() {
+        // tobj keeps vertices only with the faces of their object, so say nothing about them.
+        return Err(Error::input(path, "OBJ has no faces (`f` lines)"));
     }
     Ok(mesh)
+}
+
+/// tobj's error in terms of the OBJ lines a user can look for.
+fn explain(e: tobj::LoadError) -> String {
+    use tobj::LoadError as E;
+    match e {
+        E::PositionParseError | E::ColorParseError => {
+            "a `v` line does not hold 3 numbers (or 6 with a colour)".into()
+        }
+        E::FaceParseError | E::InvalidPolygon => {
+            "an `f` line has a malformed vertex reference".into()
+        }
+        E::FaceVertexOutOfBounds => "an `f` line refers to a vertex that does not exist".into(),
+        E::ReadError => "cannot read the file (not text, or unreadable)".into(),
+        e => e.to_string(),
+    }
 }

@@ -3,75 +3,217 @@
 //!
 //! Reads `element vertex` (properties `x y z`, any numeric type) and `element face` (a list
 //! property `vertex_indices` or `vertex_index`, any integer type). Other elements and properties
-//! (normals, colours, `tristrips`, ...) are ignored.
+//! (normals, colours, `tristrips`, ...) are skipped.
+//!
+//! Elements are read into small typed structs ([`Vertex`], [`Face`]; other elements into a
+//! zero-sized one), not the crate's per-element hash maps (~400 bytes each), and the header is
+//! checked before any element is read: counts within [`MAX_MESH_ELEMENTS`], the properties we
+//! need present with usable types. So memory stays proportional to the file's real content.
 
 use super::InputMesh;
 use crate::error::{Error, Result};
-use ply_rs_bw::ply::{DefaultElement, Property};
+use crate::limits::MAX_MESH_ELEMENTS;
+use ply_rs_bw::parser::{Parser, Reader};
+use ply_rs_bw::ply::{
+    ElementDef, Header, PropertyAccess, PropertyAccessResult as Access, PropertyType, ScalarType,
+};
+use std::io::BufRead;
 use std::path::Path;
 
-pub fn load(path: &Path) -> Result<InputMesh> {
-    let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
-    if file.metadata().map(|m| m.len()).unwrap_or(0) == 0 {
-        return Err(Error::input(path, "empty PLY file"));
+/// A vertex: x, y, z (the header check makes sure the file has all three).
+#[derive(Debug, Clone, Copy, Default)]
+struct Vertex {
+    xyz: [f64; 3],
+}
+
+impl PropertyAccess for Vertex {
+    fn new() -> Self {
+        Self::default()
     }
-    let mut reader = std::io::BufReader::new(file);
-    let parser = ply_rs_bw::parser::Parser::<DefaultElement>::new();
-    let ply = parser.read_ply(&mut reader).map_err(|e| {
-        Error::input(
-            path,
-            format!("malformed or truncated PLY: {}", super::one_line(e)),
-        )
-    })?;
-    let bad = |msg: String| Error::input(path, msg);
-    let mut mesh = InputMesh::default();
-    let vertices = ply.payload.get("vertex").map(Vec::as_slice).unwrap_or(&[]);
-    for (i, v) in vertices.iter().enumerate() {
-        let mut xyz = [0f64; 3];
-        for (x, name) in xyz.iter_mut().zip(["x", "y", "z"]) {
-            *x = v
-                .get(name)
-                .and_then(scalar)
-                .ok_or_else(|| bad(format!("vertex {i} has no numeric `{name}` property")))?;
+    fn set_property(&mut self, name: &str, p: ply_rs_bw::ply::Property) -> Access {
+        use ply_rs_bw::ply::Property as P;
+        let k = match name {
+            "x" => 0,
+            "y" => 1,
+            "z" => 2,
+            _ => return Access::Ignored,
+        };
+        self.xyz[k] = match p {
+            P::Char(x) => x as f64,
+            P::UChar(x) => x as f64,
+            P::Short(x) => x as f64,
+            P::UShort(x) => x as f64,
+            P::Int(x) => x as f64,
+            P::UInt(x) => x as f64,
+            P::Float(x) => x as f64,
+            P::Double(x) => x,
+            _ => return Access::UnsupportedType,
+        };
+        Access::Set
+    }
+}
+
+/// A face's vertex ids. A list with fewer than 3 ids, or a negative one, stops the parser at
+/// once (`UnsupportedType`; the header check has excluded every other cause of that answer),
+/// so a file of empty faces is refused at its first face, not after reading them all.
+#[derive(Debug, Clone, Default)]
+struct Face {
+    ids: Vec<u32>,
+}
+
+impl Face {
+    fn set<T: Copy + TryInto<u32>>(&mut self, name: &str, v: &[T]) -> Access {
+        if !is_index_list(name) {
+            return Access::Ignored;
         }
-        mesh.vertices.push(xyz);
+        if v.len() < 3 {
+            return Access::UnsupportedType;
+        }
+        match v.iter().map(|&x| x.try_into().ok()).collect() {
+            Some(ids) => {
+                self.ids = ids;
+                Access::Set
+            }
+            None => Access::UnsupportedType,
+        }
     }
-    let faces = ply
-        .payload
-        .get("face")
-        .ok_or_else(|| bad("PLY file has no `face` element".into()))?;
-    for (i, f) in faces.iter().enumerate() {
-        let ids = f
-            .get("vertex_indices")
-            .or_else(|| f.get("vertex_index"))
-            .ok_or_else(|| bad(format!("face {i} has no `vertex_indices` list")))?;
-        let ids = index_list(ids).ok_or_else(|| {
-            bad(format!(
-                "face {i}: `vertex_indices` must be non-negative integers"
-            ))
+}
+
+impl PropertyAccess for Face {
+    fn new() -> Self {
+        Self::default()
+    }
+    fn set_list_char(&mut self, name: &str, v: Vec<i8>) -> Access {
+        self.set(name, &v)
+    }
+    fn set_list_uchar(&mut self, name: &str, v: Vec<u8>) -> Access {
+        self.set(name, &v)
+    }
+    fn set_list_short(&mut self, name: &str, v: Vec<i16>) -> Access {
+        self.set(name, &v)
+    }
+    fn set_list_ushort(&mut self, name: &str, v: Vec<u16>) -> Access {
+        self.set(name, &v)
+    }
+    fn set_list_int(&mut self, name: &str, v: Vec<i32>) -> Access {
+        self.set(name, &v)
+    }
+    fn set_list_uint(&mut self, name: &str, v: Vec<u32>) -> Access {
+        self.set(name, &v)
+    }
+}
+
+/// Any other element: nothing kept, so a `Vec` of them allocates nothing.
+struct Skip;
+
+impl PropertyAccess for Skip {
+    fn new() -> Self {
+        Skip
+    }
+}
+
+fn is_index_list(name: &str) -> bool {
+    name == "vertex_indices" || name == "vertex_index"
+}
+
+/// Read a PLY; `path` names the file in errors.
+pub fn read(reader: impl BufRead, path: &Path) -> Result<InputMesh> {
+    let bad = |msg: String| Error::input(path, msg);
+    let mut reader = Reader::new(reader);
+    let header = Parser::<Skip>::new()
+        .read_header(&mut reader)
+        .map_err(|e| match e.kind() {
+            std::io::ErrorKind::UnexpectedEof => bad("empty or truncated PLY header".into()),
+            _ => bad(format!("not a valid PLY header{}", at_line(e.line()))),
         })?;
-        mesh.faces.push(ids);
+    check_header(&header).map_err(bad)?;
+    let mut mesh = InputMesh::default();
+    let mut has_faces = false;
+    for (name, def) in &header.elements {
+        let failed = |e: ply_rs_bw::parser::ParseError| bad(payload_error(def, &e));
+        match name.as_str() {
+            "vertex" => {
+                let v = Parser::<Vertex>::new()
+                    .read_payload_for_element(&mut reader, def, &header)
+                    .map_err(failed)?;
+                mesh.vertices = v.into_iter().map(|v| v.xyz).collect();
+            }
+            "face" => {
+                let f = Parser::<Face>::new()
+                    .read_payload_for_element(&mut reader, def, &header)
+                    .map_err(failed)?;
+                mesh.faces = f.into_iter().map(|f| f.ids).collect();
+                has_faces = true;
+            }
+            _ => {
+                Parser::<Skip>::new()
+                    .read_payload_for_element(&mut reader, def, &header)
+                    .map_err(failed)?;
+            }
+        }
+    }
+    if !has_faces {
+        return Err(bad("PLY file has no `face` element".into()));
     }
     Ok(mesh)
 }
 
-fn scalar(p: &Property) -> Option<f64> {
-    Some(match *p {
-        Property::Char(x) => x as f64,
-        Property::UChar(x) => x as f64,
-        Property::Short(x) => x as f64,
-        Property::UShort(x) => x as f64,
-        Property::Int(x) => x as f64,
-        Property::UInt(x) => x as f64,
-        Property::Float(x) => x as f64,
-        Property::Double(x) => x,
-        _ => return None,
-    })
+/// Refuse, before reading any element, what would make the element reader misbehave: huge
+/// counts, elements that take no bytes (a count of them costs time, not file size), a vertex
+/// without numeric x y z, a face without an integer index list.
+fn check_header(header: &Header) -> std::result::Result<(), String> {
+    for (name, def) in &header.elements {
+        if def.count > MAX_MESH_ELEMENTS {
+            return Err(format!(
+                "element `{name}` declares {} entries; at most {MAX_MESH_ELEMENTS} are accepted",
+                def.count
+            ));
+        }
+        if def.properties.is_empty() && def.count > 0 {
+            return Err(format!("element `{name}` has no properties"));
+        }
+    }
+    if let Some(v) = header.elements.get("vertex") {
+        for c in ["x", "y", "z"] {
+            match v.properties.get(c).map(|p| &p.data_type) {
+                Some(PropertyType::Scalar(_)) => {}
+                Some(_) => return Err(format!("vertex property `{c}` is a list, not a number")),
+                None => return Err(format!("vertex element has no `{c}` property")),
+            }
+        }
+    }
+    if let Some(f) = header.elements.get("face") {
+        let list = f.properties.iter().find(|(n, _)| is_index_list(n));
+        match list.map(|(_, p)| &p.data_type) {
+            Some(PropertyType::List(_, t)) if !matches!(t, ScalarType::Float | ScalarType::Double) => {}
+            Some(_) => return Err("face `vertex_indices` must be a list of integers".into()),
+            None => return Err("face element has no `vertex_indices` list".into()),
+        }
+    }
+    Ok(())
 }
 
-fn index_list(p: &Property) -> Option<Vec<u32>> {
-    // `to_u32_list` rejects negative signed values and float lists.
-    p.to_u32_list()
+/// What went wrong reading the entries of element `def`, without the parser's internals.
+fn payload_error(def: &ElementDef, e: &ply_rs_bw::parser::ParseError) -> String {
+    let name = &def.name;
+    let msg = e.to_string();
+    if msg.contains("unsupported by the destination element") {
+        return if name == "face" {
+            format!("a face has fewer than 3 vertex ids or a negative one{}", at_line(e.line()))
+        } else {
+            format!("element `{name}` has a property of an unusable type")
+        };
+    }
+    match e.kind() {
+        std::io::ErrorKind::UnexpectedEof => {
+            format!("truncated PLY: fewer than the {} `{name}` entries the header declares", def.count)
+        }
+        _ => format!("malformed `{name}` entry{}", at_line(e.line())),
+    }
+}
+
+fn at_line(line: Option<usize>) -> String {
+    line.map(|l| format!(" (line {l})")).unwrap_or_default()
 }
 
 /// Colours a written PLY carries (`red green blue` uchar properties).

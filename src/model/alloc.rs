@@ -10,8 +10,9 @@
 //! Peak memory is unchanged (the pages a step needs are resident during it anyway); freed
 //! memory is kept by the process until it exits.
 
-/// Apply the settings once per process (a no-op off glibc).
-pub(crate) fn tune_malloc() {
+/// Apply the settings once per process (a no-op off glibc). Process-wide, so the binary's
+/// commands that run the model call it (and benches that measure them), not the library.
+pub fn tune_malloc() {
     #[cfg(all(target_os = "linux", target_env = "gnu"))]
     {
         static ONCE: std::sync::Once = std::sync::Once::new();

@@ -1,7 +1,6 @@
 //! Model configuration and the choice of attention implementation (DESIGN.md section 5,
 //! "Presets" and "Compact attention").
 
-use candle_core::{Error, Result};
 
 /// Which attention implementation computes the model. Both compute the same function from the
 /// same checkpoint (see `compact.rs` for where they differ while training with dropout).
@@ -24,6 +23,25 @@ pub enum Attention {
     /// default, tested equal to `Dense` (tests/model_compact.rs).
     #[default]
     Compact,
+}
+
+/// Model size presets of DESIGN.md section 5 (`met train --preset`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
+pub enum Preset {
+    /// d_t 128, d_p 256, 4 layers, 4 heads.
+    #[default]
+    Small,
+    /// The paper's widths: d_t 512, d_p 1024, 4 layers, 8 heads.
+    Paper,
+}
+
+impl Preset {
+    pub fn config(self, in_dim: usize, num_classes: usize) -> Config {
+        match self {
+            Preset::Small => Config::small(in_dim, num_classes),
+            Preset::Paper => Config::paper(in_dim, num_classes),
+        }
+    }
 }
 
 /// Model hyper-parameters, stored in a model directory's `config.json`.
@@ -79,16 +97,26 @@ impl Config {
         }
     }
 
-    /// Refuse widths the layers cannot be built with.
-    pub fn check(&self) -> Result<()> {
-        let bad = |m: String| Err(Error::Msg(format!("model config: {m}")));
-        if self.in_dim == 0 || self.num_classes == 0 || self.max_clusters == 0 {
-            return bad("in_dim, num_classes and max_clusters must be positive".into());
+    /// Refuse a config the layers cannot be built with, or one beyond the limits of
+    /// [`crate::limits`] (which keep a typo such as `d_t: 1000000000` from allocating).
+    pub fn check(&self) -> crate::Result<()> {
+        use crate::limits::*;
+        let bad = |m: String| Err(crate::Error::invalid(format!("model config: {m}")));
+        let ranges = [
+            ("in_dim", self.in_dim, crate::features::feature_width(MAX_EIGENVECTORS)),
+            ("num_classes", self.num_classes, MAX_CLASSES),
+            ("d_t", self.d_t, MAX_WIDTH),
+            ("d_p", self.d_p, MAX_WIDTH),
+            ("layers", self.layers, MAX_LAYERS),
+            ("heads", self.heads, MAX_HEADS),
+            ("max_clusters", self.max_clusters, MAX_CLUSTERS),
+        ];
+        for (name, v, max) in ranges {
+            if !(1..=max).contains(&v) {
+                return bad(format!("{name} is {v}; it must lie in 1..={max}"));
+            }
         }
-        if self.heads == 0
-            || !self.d_t.is_multiple_of(self.heads)
-            || !self.d_p.is_multiple_of(self.heads)
-        {
+        if !self.d_t.is_multiple_of(self.heads) || !self.d_p.is_multiple_of(self.heads) {
             return bad(format!(
                 "d_t {} and d_p {} must be multiples of heads {}",
                 self.d_t, self.d_p, self.heads
@@ -97,6 +125,25 @@ impl Config {
         if !(0.0..1.0).contains(&self.dropout) {
             return bad(format!("dropout {} must lie in [0, 1)", self.dropout));
         }
+        let p = self.parameter_bound();
+        if p > MAX_PARAMETERS {
+            return bad(format!(
+                "about {p} parameters; at most {MAX_PARAMETERS} are accepted"
+            ));
+        }
         Ok(())
+    }
+
+    /// An upper bound of the parameter count (every attention as 4 square projections of the
+    /// wider stream, every FF as a square layer of it), to refuse huge configs before building.
+    pub fn parameter_bound(&self) -> u64 {
+        let (t, p) = (self.d_t as u64, self.d_p as u64);
+        let w = t.max(p);
+        let per_layer = 3 * 4 * w * w + 3 * w * w;
+        self.in_dim as u64 * t
+            + self.max_clusters as u64 * p
+            + self.layers as u64 * per_layer
+            + t * t
+            + t * self.num_classes as u64
     }
 }

@@ -21,7 +21,7 @@
 //! follows the optimiser's in-place updates), or load a checkpoint with
 //! `VarBuilder::from_mmaped_safetensors`.
 
-mod alloc;
+pub mod alloc;
 mod attention;
 mod batch;
 mod block;
@@ -33,7 +33,7 @@ mod layers;
 pub use attention::MultiHeadAttention;
 pub use batch::Batch;
 pub use block::MeTLayer;
-pub use config::{Attention, Config};
+pub use config::{Attention, Config, Preset};
 pub use init::seeded_init;
 pub use layers::{Dropout, LayerNorm, Linear, NEG_INF};
 
@@ -62,10 +62,10 @@ pub struct MeT {
 }
 
 impl MeT {
-    /// Also tunes glibc malloc for candle's per-op allocations, once per process (alloc.rs).
+    /// Refuses a config that fails [`Config::check`].
     pub fn new(cfg: &Config, vb: VarBuilder) -> Result<Self> {
-        cfg.check()?;
-        alloc::tune_malloc();
+        cfg.check()
+            .map_err(|e| candle_core::Error::Msg(e.to_string()))?;
         let rng = dropout_rng(0);
         let dropout = Dropout::new(cfg.dropout, rng.clone());
         let layers = (0..cfg.layers)

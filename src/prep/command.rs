@@ -106,12 +106,12 @@ pub const SETS_FILE: &str = "sets.json";
 fn run_sets(args: &PrepArgs, sets: &[(String, PathBuf)]) -> Result<()> {
     let start = Instant::now();
     let names: Vec<&str> = sets.iter().map(|(n, _)| n.as_str()).collect();
-    println!(
+    crate::error::print_line(&format!(
         "met prep: {} holds {} data sets: {}",
         args.dir.display(),
         sets.len(),
         names.join(", ")
-    );
+    ))?;
     let mut reports = Vec::with_capacity(sets.len());
     for (name, dir) in sets {
         let out = args.out.join(name);
@@ -143,7 +143,7 @@ fn run_sets(args: &PrepArgs, sets: &[(String, PathBuf)]) -> Result<()> {
         .iter()
         .map(|r| format!("{} ({})", r.name, r.layout))
         .collect();
-    println!(
+    crate::error::print_line(&format!(
         "met prep: {} sets [{}]: {} meshes, {} prepared, {} up to date, {} failed, {} sets \
          unreadable, {:.1} s -> {}",
         reports.len(),
@@ -155,7 +155,7 @@ fn run_sets(args: &PrepArgs, sets: &[(String, PathBuf)]) -> Result<()> {
         broken,
         start.elapsed().as_secs_f64(),
         sets_path.display()
-    );
+    ))?;
     if broken > 0 || sum(|r| r.failed) > 0 {
         return Err(Error::invalid(format!(
             "{} failed meshes and {broken} unreadable sets (listed in {})",
@@ -222,7 +222,7 @@ fn prepare_set(args: &PrepArgs, ds: &Dataset, out: &Path) -> Result<SetReport> {
         .iter()
         .map(|(s, v)| format!("{s} {}", v.len()))
         .collect();
-    println!(
+    crate::error::print_line(&format!(
         "met prep: {} layout, {} meshes ({}): {written} prepared, {kept} up to date, {} failed, \
          {:.1} s -> {}",
         ds.layout.name(),
@@ -231,7 +231,7 @@ fn prepare_set(args: &PrepArgs, ds: &Dataset, out: &Path) -> Result<SetReport> {
         manifest.failed.len(),
         start.elapsed().as_secs_f64(),
         manifest_path.display()
-    );
+    ))?;
     Ok(SetReport {
         name: String::new(),
         layout: ds.layout.name().into(),

@@ -50,7 +50,7 @@ pub fn prepare_mesh(
     split: &str,
 ) -> Result<PreparedMesh> {
     settings.check()?;
-    mesh::check(&input).map_err(|m| Error::input(path, m))?;
+    mesh::check(&input, path)?;
     if let Some(l) = labels {
         if l.len() != input.faces.len() {
             return Err(Error::input(
@@ -86,7 +86,7 @@ pub fn prepare_mesh(
     let (simple, clean_to_simple, simple_labels) = if needs_simplify {
         let simple =
             mesh::simplify::simplify(&cleaned.mesh, settings.max_vertices, settings.max_faces)
-                .map_err(|e| Error::input(path, e.0))?;
+                .map_err(|e| Error::input(path, e))?;
         let locator = FaceLocator::new(&simple)
             .ok_or_else(|| Error::input(path, "simplification left no faces"))?;
         let map = locator.nearest_to_faces(&cleaned.mesh);
@@ -127,6 +127,7 @@ pub fn prepare_mesh(
         split,
     )
     .map_err(|m| Error::input(path, m))?;
+    bundle.validate(path)?;
     Ok(PreparedMesh {
         bundle,
         input_to_face,
@@ -157,7 +158,7 @@ fn assemble(
 ) -> std::result::Result<Bundle, String> {
     let nf = mesh.faces.len();
     let n = settings.pad_to;
-    let d = 12 + settings.eigenvectors;
+    let d = crate::features::feature_width(settings.eigenvectors);
     if nf > n {
         return Err(format!("{nf} faces do not fit the padded size {n}"));
     }
@@ -215,7 +216,6 @@ fn assemble(
         vertices,
         faces,
     };
-    bundle.validate()?;
     Ok(bundle)
 }
 

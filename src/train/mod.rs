@@ -16,7 +16,7 @@ use crate::checkpoint::{self, DeviceArg, ModelInfo};
 use crate::data::{self, PreparedData, Sample};
 use crate::error::{Error, Result};
 use crate::metrics::{MeshPrediction, Metrics};
-use crate::model::{Attention, Batch, Config, MeT};
+use crate::model::{Attention, Batch, Config, MeT, Preset};
 use candle_core::{DType, Device, Tensor};
 use candle_nn::{VarBuilder, VarMap};
 use optim::{AdamW, AdamWParams, GradAccumulator, Schedule};
@@ -30,25 +30,6 @@ use std::time::Instant;
 pub const STATE_FILE: &str = "state.json";
 pub const OPTIMIZER_FILE: &str = "optimizer.safetensors";
 pub const METRICS_FILE: &str = "metrics.jsonl";
-
-/// Model size presets of DESIGN.md section 5.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
-pub enum Preset {
-    /// d_t 128, d_p 256, 4 layers, 4 heads.
-    #[default]
-    Small,
-    /// The paper's widths: d_t 512, d_p 1024, 4 layers, 8 heads.
-    Paper,
-}
-
-impl Preset {
-    pub fn config(self, in_dim: usize, num_classes: usize) -> Config {
-        match self {
-            Preset::Small => Config::small(in_dim, num_classes),
-            Preset::Paper => Config::paper(in_dim, num_classes),
-        }
-    }
-}
 
 /// Arguments of `met train`.
 #[derive(Debug, Clone, clap::Args)]
@@ -183,6 +164,14 @@ fn batching_and_optimiser(
 pub fn run(args: &TrainArgs) -> Result<()> {
     if args.epochs == 0 {
         return Err(Error::invalid("--epochs must be at least 1"));
+    }
+    if let Some(lr) = args.lr.filter(|lr| !(lr.is_finite() && *lr > 0.0)) {
+        return Err(Error::invalid(format!("--lr must be a positive number, got {lr}")));
+    }
+    if let Some(wd) = args.weight_decay.filter(|wd| !(wd.is_finite() && *wd >= 0.0)) {
+        return Err(Error::invalid(format!(
+            "--weight-decay must be a non-negative number, got {wd}"
+        )));
     }
     if args.resume && (args.preset.is_some() || args.config.is_some()) {
         return Err(Error::invalid(
@@ -373,9 +362,8 @@ pub fn run(args: &TrainArgs) -> Result<()> {
         };
         if let Some(v) = val_loss.filter(|v| !v.is_finite()) {
             return Err(Error::invalid(format!(
-                "validation loss became {v} at epoch {epoch}; stopping (the last good checkpoint \
-                 is kept in {})",
-                last_dir.display()
+                "validation loss became {v} at epoch {epoch}; stopping ({})",
+                kept_note(&last_dir)
             )));
         }
 
@@ -499,15 +487,14 @@ impl Context<'_> {
                 let value = loss.to_scalar::<f32>()? as f64;
                 if !value.is_finite() {
                     return Err(Error::invalid(format!(
-                        "loss became {value} at epoch {epoch}, step {} ({}); stopping (the last \
-                         good checkpoint is kept in {})",
+                        "loss became {value} at epoch {epoch}, step {} ({}); stopping ({})",
                         opt.step + 1,
                         micro
                             .iter()
                             .map(|&i| self.samples[i].path.display().to_string())
                             .collect::<Vec<_>>()
                             .join(", "),
-                        last_dir.display()
+                        kept_note(last_dir)
                     )));
                 }
                 let grads = (loss / labelled as f64)?.backward()?;
@@ -527,10 +514,9 @@ impl Context<'_> {
             let norm = grad_norm(&acc.grads)?;
             if !norm.is_finite() {
                 return Err(Error::invalid(format!(
-                    "gradient norm became {norm} (loss finite) at epoch {epoch}, step {}; stopping (the last \
-                     good checkpoint is kept in {})",
+                    "gradient norm became {norm} (loss finite) at epoch {epoch}, step {}; stopping ({})",
                     opt.step + 1,
-                    last_dir.display()
+                    kept_note(last_dir)
                 )));
             }
             opt.params.lr = (self.lr_at)(opt.step + 1);
@@ -586,6 +572,15 @@ pub(crate) fn has_labels(b: &Bundle) -> bool {
     b.labels[..b.num_faces().min(b.n)].iter().any(|&l| l >= 0)
 }
 
+/// Where a stopped run's last good checkpoint is, or that it has none yet.
+fn kept_note(last_dir: &Path) -> String {
+    if last_dir.join(checkpoint::CONFIG_FILE).exists() {
+        format!("the last good checkpoint is kept in {}", last_dir.display())
+    } else {
+        "no checkpoint was written yet".into()
+    }
+}
+
 fn count_params(varmap: &VarMap) -> usize {
     varmap.all_vars().iter().map(|v| v.elem_count()).sum()
 }
@@ -622,5 +617,8 @@ fn model_config(args: &TrainArgs, in_dim: usize, num_classes: usize) -> Result<C
         }
         fields.insert(k, v);
     }
-    serde_json::from_value(merged).map_err(|e| bad(format!("bad model config: {e}")))
+    let cfg: Config =
+        serde_json::from_value(merged).map_err(|e| bad(format!("bad model config: {e}")))?;
+    cfg.check().map_err(|e| bad(e.to_string()))?;
+    Ok(cfg)
 }
