@@ -283,7 +283,8 @@ pub fn tensors_from_bytes(
         if values.iter().any(|x| !x.is_finite()) {
             return Err(bad(format!("tensor `{name}` holds NaN or infinite values")));
         }
-        out.insert(name, t.to_device(device).map_err(read)?);
+        let t = t.to_device(device).map_err(read)?;
+        out.insert(name, t);
     }
     Ok(out)
 }
@@ -437,7 +438,7 @@ impl candle_nn::var_builder::SimpleBackend for Recording {
     fn contains_tensor(&self, name: &str) -> bool {
         self.tensors.contains_key(name)
     }
-
+}
 
 /// Overwrite the variables of `varmap` (already created by `MeT::new`) with saved tensors;
 /// every variable must be present with its shape. `path` names the file in errors.

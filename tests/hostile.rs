@@ -164,11 +164,13 @@ fn meshes_over_the_vertex_limit_only_are_simplified_not_aborted() {
     succeeds(&o);
     let b = met::bundle::Bundle::load(&out.join("train/grid.safetensors")).unwrap();
     assert!(b.meta.num_vertices <= 1200 && b.num_faces() <= 2412);
-    // Limits that no mesh can meet give an error per mesh, never an abort.
+    // The smallest vertex limit: one triangle is left of each, no abort.
     let o = met(&["prep", s(&data), "-o", s(&out), "--max-vertices", "3", "--force"]);
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(1), "{err}");
-    assert!(err.contains("meshes failed"), "{err}");
+    succeeds(&o);
+    for m in ["grid", "soup"] {
+        let b = met::bundle::Bundle::load(&out.join(format!("train/{m}.safetensors"))).unwrap();
+        assert_eq!((b.meta.num_vertices, b.num_faces()), (3, 1), "{m}");
+    }
 }
 
 #[test]

@@ -21,16 +21,16 @@ pub struct PrepArgs {
     #[arg(short, long, default_value = "prepared")]
     pub out: PathBuf,
     /// Simplify meshes with more vertices than this.
-    #[arg(long, default_value_t = 1200)]
+    #[arg(long, default_value_t = PrepSettings::default().max_vertices)]
     pub max_vertices: usize,
     /// Simplify meshes with more faces than this; also the padded size N of every bundle.
-    #[arg(long, default_value_t = 2412)]
+    #[arg(long, default_value_t = PrepSettings::default().max_faces)]
     pub max_faces: usize,
     /// E, the number of Laplacian eigenvectors per face.
-    #[arg(long, default_value_t = 16)]
+    #[arg(long, default_value_t = PrepSettings::default().eigenvectors)]
     pub eigenvectors: usize,
     /// Lambda: a mesh with V vertices gets round(V / lambda) Ward clusters.
-    #[arg(long, default_value_t = 8.0)]
+    #[arg(long, default_value_t = PrepSettings::default().lambda)]
     pub lambda: f64,
     /// Worker threads (default: every core).
     #[arg(short, long)]
@@ -64,6 +64,12 @@ enum Outcome {
 pub fn run(args: &PrepArgs) -> Result<()> {
     let settings = args.settings();
     settings.check()?;
+    if let Some(j) = args.jobs.filter(|&j| j > crate::limits::MAX_JOBS) {
+        return Err(Error::invalid(format!(
+            "--jobs {j} is over the limit of {}",
+            crate::limits::MAX_JOBS
+        )));
+    }
     match Contents::open(&args.dir)? {
         Contents::One(ds) => prepare_set(args, &ds, &args.out).and_then(|r| r.check()),
         Contents::Several(sets) => run_sets(args, &sets),
@@ -182,6 +188,19 @@ fn prepare_set(args: &PrepArgs, ds: &Dataset, out: &Path) -> Result<SetReport> {
         && Manifest::load(&manifest_path).is_ok_and(|m| {
             m.settings == settings && m.classes == ds.classes && m.layout == ds.layout.name()
         });
+    // The manifest vouches for the bundles beside it. Before any bundle is rewritten with
+    // other settings it goes, so that a run killed half-way leaves no manifest to trust a mix
+    // of old and new bundles by (the rerun then prepares everything again).
+    if !reuse && manifest_path.exists() {
+        std::fs::remove_file(&manifest_path).map_err(|e| Error::io(&manifest_path, e))?;
+    }
+    // Temporary files of a run that was killed (this command owns `out` while it runs).
+    crate::atomic::remove_stale_temps(out)?;
+    let splits: std::collections::BTreeSet<&str> =
+        ds.items.iter().map(|i| i.split.as_str()).collect();
+    for split in splits {
+        crate::atomic::remove_stale_temps(&out.join(split))?;
+    }
     let outcomes = prepare_items(args, ds, out, reuse)?;
     let mut splits: BTreeMap<String, Vec<String>> = BTreeMap::new();
     let mut failed = Vec::new();

@@ -30,8 +30,9 @@ impl Default for PrepSettings {
 }
 
 impl PrepSettings {
-    /// Reject settings no mesh could be prepared with.
+    /// Reject settings no mesh could be prepared with, and sizes beyond [`crate::limits`].
     pub fn check(&self) -> Result<()> {
+        self.check_limits()?;
         if self.pad_to < self.max_faces {
             return Err(Error::invalid(format!(
                 "padded size {} is smaller than max faces {}",
@@ -48,6 +49,30 @@ impl PrepSettings {
                 "lambda must be positive, got {}",
                 self.lambda
             )));
+        }
+        Ok(())
+    }
+
+    /// Refuse sizes beyond [`crate::limits`], each named by its `met prep` flag (a model's
+    /// config.json holds the same settings: they are checked before anything is allocated).
+    pub fn check_limits(&self) -> Result<()> {
+        use crate::limits::{MAX_EIGENVECTORS, MAX_FACES, MAX_VERTICES};
+        let over = |flag: &str, v: usize, max: usize| {
+            Err(Error::invalid(format!(
+                "{flag} {v} is over the limit of {max}"
+            )))
+        };
+        if self.max_faces > MAX_FACES {
+            return over("--max-faces", self.max_faces, MAX_FACES);
+        }
+        if self.pad_to > MAX_FACES {
+            return over("padded size (pad_to)", self.pad_to, MAX_FACES);
+        }
+        if self.max_vertices > MAX_VERTICES {
+            return over("--max-vertices", self.max_vertices, MAX_VERTICES);
+        }
+        if self.eigenvectors > MAX_EIGENVECTORS {
+            return over("--eigenvectors", self.eigenvectors, MAX_EIGENVECTORS);
         }
         Ok(())
     }
