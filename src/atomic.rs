@@ -95,7 +95,10 @@ pub fn check_distinct(outputs: &[&Path]) -> Result<()> {
             if same {
                 return Err(Error::input(
                     a,
-                    format!("is also the output {}; give each output its own path", b.display()),
+                    format!(
+                        "is also the output {}; give each output its own path",
+                        b.display()
+                    ),
                 ));
             }
         }
@@ -213,7 +216,10 @@ pub fn read_limited(path: &Path, limit: u64) -> Result<Vec<u8>> {
     let too_big = || {
         Error::input(
             path,
-            format!("larger than the {} limit for this kind of file", bytes_text(limit)),
+            format!(
+                "larger than the {} limit for this kind of file",
+                bytes_text(limit)
+            ),
         )
     };
     if meta.len() > limit {
@@ -373,7 +379,10 @@ mod tests {
         let link = dir.path().join("link.txt");
         std::os::unix::fs::symlink("target.txt", &link).unwrap();
         write_bytes(&link, b"new").unwrap();
-        assert!(std::fs::symlink_metadata(&link).unwrap().file_type().is_symlink());
+        assert!(std::fs::symlink_metadata(&link)
+            .unwrap()
+            .file_type()
+            .is_symlink());
         assert_eq!(std::fs::read(&target).unwrap(), b"new");
         let mode = std::fs::metadata(&target).unwrap().permissions().mode();
         assert_eq!(mode & 0o777, 0o640, "mode of the replaced file kept");

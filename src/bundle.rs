@@ -71,7 +71,8 @@ impl Bundle {
     /// non-negative areas, finite coordinates and features, in-range indices. `path` names the
     /// bundle in the error.
     pub fn validate(&self, path: &Path) -> Result<()> {
-        self.check().map_err(|m| Error::input(path, format!("not a valid met bundle: {m}")))
+        self.check()
+            .map_err(|m| Error::input(path, format!("not a valid met bundle: {m}")))
     }
 
     fn check(&self) -> std::result::Result<(), String> {
@@ -85,7 +86,9 @@ impl Bundle {
             ));
         }
         if f == 0 || f > n {
-            return Err(format!("num_faces {f} must lie in 1..={n} (the padded size)"));
+            return Err(format!(
+                "num_faces {f} must lie in 1..={n} (the padded size)"
+            ));
         }
         if self.meta.num_clusters == 0 || self.meta.num_clusters > f {
             return Err(format!(
@@ -112,7 +115,9 @@ impl Bundle {
         for i in 0..n {
             let real = i < f;
             if (self.valid[i] == 1) != real || self.valid[i] > 1 {
-                return Err(format!("`valid` must be 1 on exactly the first {f} rows, else 0"));
+                return Err(format!(
+                    "`valid` must be 1 on exactly the first {f} rows, else 0"
+                ));
             }
             let c = self.cluster[i];
             if real && !(0..m).contains(&c) || !real && c != -1 {
@@ -126,7 +131,9 @@ impl Bundle {
             }
             let a = self.area[i];
             if !(a.is_finite() && a >= 0.0) {
-                return Err(format!("area {a} of row {i} is not a finite non-negative number"));
+                return Err(format!(
+                    "area {a} of row {i} is not a finite non-negative number"
+                ));
             }
             for &j in &self.neighbors[i * k..(i + 1) * k] {
                 if j < -1 || j >= f as i64 {

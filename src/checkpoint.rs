@@ -225,16 +225,24 @@ pub fn read_info(dir: &Path) -> Result<ModelInfo> {
 pub fn parse_info(text: &str, path: &Path) -> Result<ModelInfo> {
     let bad = |msg: String| Error::input(path, msg);
     let info: ModelInfo = serde_json::from_str(text).map_err(|e| {
-        bad(format!("not a valid met model config: {}", crate::error::one_line(e)))
+        bad(format!(
+            "not a valid met model config: {}",
+            crate::error::one_line(e)
+        ))
     })?;
     if info.format != FORMAT {
         return Err(bad(format!("format is not `{FORMAT}`")));
     }
     if info.version > VERSION {
-        return Err(bad(format!("model version {} is newer than this met", info.version)));
+        return Err(bad(format!(
+            "model version {} is newer than this met",
+            info.version
+        )));
     }
     info.model.check().map_err(|e| bad(e.to_string()))?;
-    info.prep.check().map_err(|e| bad(format!("prep settings: {e}")))?;
+    info.prep
+        .check()
+        .map_err(|e| bad(format!("prep settings: {e}")))?;
     if info.classes.len() != info.model.num_classes {
         return Err(bad(format!(
             "{} class names for a model with {} classes",
@@ -264,7 +272,10 @@ pub fn tensors_from_bytes(
     use safetensors::Dtype as D;
     let bad = |msg: String| Error::input(path, msg);
     let st = safetensors::SafeTensors::deserialize(bytes).map_err(|e| {
-        bad(format!("not a valid safetensors file: {}", crate::error::one_line(e)))
+        bad(format!(
+            "not a valid safetensors file: {}",
+            crate::error::one_line(e)
+        ))
     })?;
     let mut out = HashMap::new();
     for (name, view) in st.tensors() {
@@ -272,14 +283,21 @@ pub fn tensors_from_bytes(
             D::F32 => DType::F32,
             D::F16 => DType::F16,
             D::BF16 => DType::BF16,
-            other => return Err(bad(format!("tensor `{name}` is {other:?}, not a float tensor"))),
+            other => {
+                return Err(bad(format!(
+                    "tensor `{name}` is {other:?}, not a float tensor"
+                )))
+            }
         };
         let read = |e: candle_core::Error| bad(format!("cannot read tensor `{name}`: {e}"));
         // Checked on the host, before it goes to `device`.
         let t = Tensor::from_raw_buffer(view.data(), dtype, view.shape(), &Device::Cpu)
             .and_then(|t| t.to_dtype(DType::F32))
             .map_err(read)?;
-        let values = t.flatten_all().and_then(|t| t.to_vec1::<f32>()).map_err(read)?;
+        let values = t
+            .flatten_all()
+            .and_then(|t| t.to_vec1::<f32>())
+            .map_err(read)?;
         if values.iter().any(|x| !x.is_finite()) {
             return Err(bad(format!("tensor `{name}` holds NaN or infinite values")));
         }
@@ -322,7 +340,10 @@ pub const CONFIG_KEY: &str = "met_model_config";
 fn check_saved_config(info: &ModelInfo, bytes: &[u8], path: &Path) -> Result<()> {
     let bad = |msg: String| Error::input(path, msg);
     let (_, header) = safetensors::SafeTensors::read_metadata(bytes).map_err(|e| {
-        bad(format!("not a valid safetensors file: {}", crate::error::one_line(e)))
+        bad(format!(
+            "not a valid safetensors file: {}",
+            crate::error::one_line(e)
+        ))
     })?;
     let Some(saved) = header.metadata().as_ref().and_then(|m| m.get(CONFIG_KEY)) else {
         return Ok(());
@@ -334,7 +355,9 @@ fn check_saved_config(info: &ModelInfo, bytes: &[u8], path: &Path) -> Result<()>
         // Dropout only acts in training: a changed value is no mismatch for inference.
         for (k, v) in obj.iter().filter(|(k, _)| *k != "dropout") {
             if saved.get(k) != Some(v) {
-                let was = saved.get(k).map_or("nothing".to_string(), |s| s.to_string());
+                let was = saved
+                    .get(k)
+                    .map_or("nothing".to_string(), |s| s.to_string());
                 return Err(bad(format!(
                     "the weights were trained with {k} {was}, but config.json says {v}; \
                      config and weights do not belong together"
@@ -358,7 +381,13 @@ pub fn from_bytes(
         .map_err(|_| Error::input(&path, "not a valid met model config: not UTF-8 text"))?;
     let info = parse_info(text, &path)?;
     let weights_path = dir.join(WEIGHTS_FILE);
-    model_from_bytes(info, weights, &weights_path, dir.display().to_string(), device)
+    model_from_bytes(
+        info,
+        weights,
+        &weights_path,
+        dir.display().to_string(),
+        device,
+    )
 }
 
 /// A model for inference from its config and weights (any float dtype; computed in f32).
@@ -384,7 +413,10 @@ pub fn from_tensors(
     let used = backend.used.clone();
     let vb = VarBuilder::from_backend(Box::new(backend), DType::F32, device.clone());
     let model = MeT::new(&info.model, vb).map_err(|e| {
-        Error::input(path, format!("weights do not fit config.json: {}", Error::from(e)))
+        Error::input(
+            path,
+            format!("weights do not fit config.json: {}", Error::from(e)),
+        )
     })?;
     let used = used.lock().unwrap_or_else(|e| e.into_inner());
     if let Some(extra) = names.iter().find(|n| !used.contains(*n)) {

@@ -421,7 +421,9 @@ fn check_label(v: i64) -> std::result::Result<i64, String> {
     if (-1..MAX_CLASSES as i64).contains(&v) {
         Ok(v)
     } else {
-        Err(format!("label {v} outside -1..{MAX_CLASSES} (the most classes accepted)"))
+        Err(format!(
+            "label {v} outside -1..{MAX_CLASSES} (the most classes accepted)"
+        ))
     }
 }
 

@@ -25,7 +25,12 @@ fn s(p: &Path) -> &str {
 #[track_caller]
 fn fails_with(o: &Output, want: &[&str]) -> String {
     let err = String::from_utf8_lossy(&o.stderr).into_owned();
-    assert_eq!(o.status.code(), Some(1), "status {:?}, stderr:\n{err}", o.status);
+    assert_eq!(
+        o.status.code(),
+        Some(1),
+        "status {:?}, stderr:\n{err}",
+        o.status
+    );
     let lines: Vec<&str> = err.lines().filter(|l| l.starts_with("met: ")).collect();
     assert!(!lines.is_empty(), "no `met:` line in\n{err}");
     let last = lines[lines.len() - 1];
@@ -94,7 +99,11 @@ fn tiny_model(dir: &Path, prep: PrepSettings) -> (PathBuf, ModelInfo, VarMap) {
     };
     let info = ModelInfo::new(cfg, prep, vec!["a".into(), "b".into()], Attention::Compact);
     let varmap = VarMap::new();
-    MeT::new(&info.model, VarBuilder::from_varmap(&varmap, DType::F32, &Device::Cpu)).unwrap();
+    MeT::new(
+        &info.model,
+        VarBuilder::from_varmap(&varmap, DType::F32, &Device::Cpu),
+    )
+    .unwrap();
     met::model::seeded_init(&varmap, 1).unwrap();
     let m = dir.join("model");
     checkpoint::write_dir(&m, |d| checkpoint::write_model_files(d, &info, &varmap)).unwrap();
@@ -121,17 +130,29 @@ fn outputs_never_replace_inputs_links_or_devices() {
         met(&a)
     };
     fails_with(&predict(&["-o", s(&mesh)]), &["x.off", "input"]);
-    assert_eq!(std::fs::read(&mesh).unwrap(), before, "input mesh overwritten");
+    assert_eq!(
+        std::fs::read(&mesh).unwrap(),
+        before,
+        "input mesh overwritten"
+    );
     let same = dir.path().join("same");
-    fails_with(&predict(&["-o", s(&same), "--ply", s(&same)]), &["same", "output"]);
+    fails_with(
+        &predict(&["-o", s(&same), "--ply", s(&same)]),
+        &["same", "output"],
+    );
 
     // A symlink stays a link; its target gets the labels.
     let target = dir.path().join("labels-target.json");
     let link = dir.path().join("labels.json");
     std::os::unix::fs::symlink(&target, &link).unwrap();
     succeeds(&predict(&["-o", s(&link)]));
-    assert!(std::fs::symlink_metadata(&link).unwrap().file_type().is_symlink());
-    assert!(std::fs::read_to_string(&target).unwrap().contains("\"labels\""));
+    assert!(std::fs::symlink_metadata(&link)
+        .unwrap()
+        .file_type()
+        .is_symlink());
+    assert!(std::fs::read_to_string(&target)
+        .unwrap()
+        .contains("\"labels\""));
     // A device is written through, not replaced.
     succeeds(&predict(&["-o", "/dev/null"]));
     assert!(!std::fs::metadata("/dev/null").unwrap().is_file());
@@ -165,7 +186,15 @@ fn meshes_over_the_vertex_limit_only_are_simplified_not_aborted() {
     let b = met::bundle::Bundle::load(&out.join("train/grid.safetensors")).unwrap();
     assert!(b.meta.num_vertices <= 1200 && b.num_faces() <= 2412);
     // The smallest vertex limit: one triangle is left of each, no abort.
-    let o = met(&["prep", s(&data), "-o", s(&out), "--max-vertices", "3", "--force"]);
+    let o = met(&[
+        "prep",
+        s(&data),
+        "-o",
+        s(&out),
+        "--max-vertices",
+        "3",
+        "--force",
+    ]);
     succeeds(&o);
     for m in ["grid", "soup"] {
         let b = met::bundle::Bundle::load(&out.join(format!("train/{m}.safetensors"))).unwrap();
@@ -183,9 +212,18 @@ fn absurd_sizes_are_refused_before_allocating() {
         a.extend_from_slice(extra);
         met(&a)
     };
-    fails_with(&prep(&["--max-faces", "1000000000000"]), &["--max-faces", "262144"]);
-    fails_with(&prep(&["--max-vertices", "1000000000000"]), &["--max-vertices"]);
-    fails_with(&prep(&["--eigenvectors", "1000000"]), &["--eigenvectors", "256"]);
+    fails_with(
+        &prep(&["--max-faces", "1000000000000"]),
+        &["--max-faces", "262144"],
+    );
+    fails_with(
+        &prep(&["--max-vertices", "1000000000000"]),
+        &["--max-vertices"],
+    );
+    fails_with(
+        &prep(&["--eigenvectors", "1000000"]),
+        &["--eigenvectors", "256"],
+    );
     fails_with(&prep(&["-j", "100000"]), &["--jobs", "1024"]);
     succeeds(&prep(&["--eigenvectors", "2"]));
 
@@ -200,7 +238,15 @@ fn absurd_sizes_are_refused_before_allocating() {
         std::fs::write(&cfg, format!("{{\"{field}\": {value}}}")).unwrap();
         let run = dir.path().join(format!("run-{field}"));
         let o = met(&[
-            "train", "--data", s(&out), "--out", s(&run), "--config", s(&cfg), "--epochs", "1",
+            "train",
+            "--data",
+            s(&out),
+            "--out",
+            s(&run),
+            "--config",
+            s(&cfg),
+            "--epochs",
+            "1",
         ]);
         fails_with(&o, &["cfg.json", field]);
     }
@@ -213,7 +259,14 @@ fn absurd_sizes_are_refused_before_allocating() {
         info.prep.eigenvectors = e;
         info.prep.pad_to = pad;
         met::atomic::write_json(&model.join("config.json"), &info).unwrap();
-        let o = met(&["predict", s(&mesh), "--model", s(&model), "-o", s(&dir.path().join("l.json"))]);
+        let o = met(&[
+            "predict",
+            s(&mesh),
+            "--model",
+            s(&model),
+            "-o",
+            s(&dir.path().join("l.json")),
+        ]);
         fails_with(&o, &["config.json"]);
     }
 
@@ -236,7 +289,10 @@ fn peak_rss(args: &[&str]) -> (u64, Output) {
     let err = String::from_utf8_lossy(&o.stderr);
     let kb = err
         .lines()
-        .find_map(|l| l.trim().strip_prefix("Maximum resident set size (kbytes): "))
+        .find_map(|l| {
+            l.trim()
+                .strip_prefix("Maximum resident set size (kbytes): ")
+        })
         .and_then(|v| v.parse().ok())
         .unwrap_or_else(|| panic!("no RSS in {err}"));
     (kb, o)
@@ -305,10 +361,20 @@ fn high_valence_meshes_take_linear_time() {
     let data = dataset(dir.path(), &[("gon", &gon), ("fan", &fan)]);
     let out = dir.path().join("out");
     let t = std::time::Instant::now();
-    succeeds(&met(&["prep", s(&data), "-o", s(&out), "--eigenvectors", "4"]));
+    succeeds(&met(&[
+        "prep",
+        s(&data),
+        "-o",
+        s(&out),
+        "--eigenvectors",
+        "4",
+    ]));
     // Before the fix: ~30 s each in a release build; now well under a second each there.
     let secs = t.elapsed().as_secs_f64();
-    assert!(secs < 30.0, "prep of two 300k-valence meshes took {secs:.1} s");
+    assert!(
+        secs < 30.0,
+        "prep of two 300k-valence meshes took {secs:.1} s"
+    );
 }
 
 #[test]
@@ -340,7 +406,8 @@ fn inconsistent_model_directories_are_refused() {
 
     // config.json with fewer layers, or other heads, than the weights were made with.
     let cfg_path = model.join("config.json");
-    let edits: [(&str, fn(&mut ModelInfo)); 2] = [
+    type Edit = (&'static str, fn(&mut ModelInfo));
+    let edits: [Edit; 2] = [
         ("layers", |i| i.model.layers = 1),
         ("heads", |i| i.model.heads = 4),
     ];
@@ -348,14 +415,20 @@ fn inconsistent_model_directories_are_refused() {
         let mut changed = info.clone();
         edit(&mut changed);
         met::atomic::write_json(&cfg_path, &changed).unwrap();
-        fails_with(&predict(), &["model.safetensors", field, "do not belong together"]);
+        fails_with(
+            &predict(),
+            &["model.safetensors", field, "do not belong together"],
+        );
     }
     // Weights without the saved config (older files): extra tensors still give it away.
     let mut fewer = info.clone();
     fewer.model.layers = 1;
     met::atomic::write_json(&cfg_path, &fewer).unwrap();
     std::fs::write(&weights, checkpoint::tensors_to_bytes(&tensors).unwrap()).unwrap();
-    fails_with(&predict(), &["model.safetensors", "is not part of the model"]);
+    fails_with(
+        &predict(),
+        &["model.safetensors", "is not part of the model"],
+    );
     std::fs::write(&weights, &good).unwrap();
     // layers: 0 is no model at all.
     let mut zero = info.clone();
@@ -371,10 +444,18 @@ fn bundles_with_impossible_values_are_refused() {
     let dir = tempfile::tempdir().unwrap();
     let data = dataset(dir.path(), &[("g", &grid(3))]);
     let out = dir.path().join("prep");
-    succeeds(&met(&["prep", s(&data), "-o", s(&out), "--eigenvectors", "2"]));
+    succeeds(&met(&[
+        "prep",
+        s(&data),
+        "-o",
+        s(&out),
+        "--eigenvectors",
+        "2",
+    ]));
     let path = out.join("train/g.safetensors");
     let good = met::bundle::Bundle::load(&path).unwrap();
-    let edits: [(&str, fn(&mut met::bundle::Bundle)); 3] = [
+    type Edit = (&'static str, fn(&mut met::bundle::Bundle));
+    let edits: [Edit; 3] = [
         ("label -7", |b| b.labels[0] = -7),
         ("area inf", |b| b.area[1] = f32::INFINITY),
         ("face index 99999", |b| b.faces[2] = 99_999),
@@ -397,36 +478,80 @@ fn messages_say_what_is_wrong() {
     let check = |name: &str, text: &[u8], want: &str| {
         let p = d.join(name);
         std::fs::write(&p, text).unwrap();
-        let o = met(&["predict", s(&p), "--model", s(&d.join("model")), "-o", s(&d.join("o.json"))]);
+        let o = met(&[
+            "predict",
+            s(&p),
+            "--model",
+            s(&d.join("model")),
+            "-o",
+            s(&d.join("o.json")),
+        ]);
         let line = fails_with(&o, &[name, want]);
-        assert!(!line.contains('{') && !line.contains("ParseError"), "{line}");
+        assert!(
+            !line.contains('{') && !line.contains("ParseError"),
+            "{line}"
+        );
     };
     tiny_model(d, small_prep());
     check("verts.obj", b"v 0 0 0\nv 1 0 0\nv 0 1 0\n", "has no faces");
-    check("big.obj", b"v 0 0 1e39\nv 1 0 0\nv 0 1 0\nf 1 2 3\n", "beyond");
+    check(
+        "big.obj",
+        b"v 0 0 1e39\nv 1 0 0\nv 0 1 0\nf 1 2 3\n",
+        "beyond",
+    );
     let mut digits = b"v 0 0 ".to_vec();
     digits.extend(std::iter::repeat_n(b'9', 3_000_000));
     digits.extend(b".5.5\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
     check("digits.obj", &digits, "`v` line");
-    check("extra.off", b"OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n3 0 2 1\n", "more data after the 1 faces");
-    check("four.off", b"4OFF\n3 1 0\n0 0 0 0\n1 0 0 0\n0 1 0 0\n3 0 1 2\n", "4-dimensional");
-    check("bad.ply", b"ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nend_header\n0\n", "no `y` property");
+    check(
+        "extra.off",
+        b"OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n3 0 2 1\n",
+        "more data after the 1 faces",
+    );
+    check(
+        "four.off",
+        b"4OFF\n3 1 0\n0 0 0 0\n1 0 0 0\n0 1 0 0\n3 0 1 2\n",
+        "4-dimensional",
+    );
+    check(
+        "bad.ply",
+        b"ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nend_header\n0\n",
+        "no `y` property",
+    );
     check("bad2.ply", b"ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 x\n", "malformed `face` entry");
 
     // d_t 0 names the field; lr nan says there is no checkpoint yet.
     let data = dataset(d, &[("g", &grid(3))]);
     let out = d.join("prep");
-    succeeds(&met(&["prep", s(&data), "-o", s(&out), "--eigenvectors", "2"]));
+    succeeds(&met(&[
+        "prep",
+        s(&data),
+        "-o",
+        s(&out),
+        "--eigenvectors",
+        "2",
+    ]));
     let cfg = d.join("zero.json");
     std::fs::write(&cfg, "{\"d_t\": 0}").unwrap();
     let run = d.join("run");
     let train = |extra: &[&str]| {
-        let mut a = vec!["train", "--data", s(&out), "--out", s(&run), "--epochs", "1"];
+        let mut a = vec![
+            "train",
+            "--data",
+            s(&out),
+            "--out",
+            s(&run),
+            "--epochs",
+            "1",
+        ];
         a.extend_from_slice(extra);
         met(&a)
     };
     fails_with(&train(&["--config", s(&cfg)]), &["zero.json", "d_t is 0"]);
-    fails_with(&train(&["--lr", "nan"]), &["--lr must be a positive number"]);
+    fails_with(
+        &train(&["--lr", "nan"]),
+        &["--lr must be a positive number"],
+    );
     fails_with(&train(&["--lr", "inf"]), &["--lr"]);
     assert!(!run.join("last").exists());
 }
@@ -436,7 +561,14 @@ fn closed_stdout_is_success() {
     let dir = tempfile::tempdir().unwrap();
     let data = dataset(dir.path(), &[("g", &grid(3))]);
     let out = dir.path().join("prep");
-    succeeds(&met(&["prep", s(&data), "-o", s(&out), "--eigenvectors", "2"]));
+    succeeds(&met(&[
+        "prep",
+        s(&data),
+        "-o",
+        s(&out),
+        "--eigenvectors",
+        "2",
+    ]));
     // `met inspect ... | true`: the reader is gone before met writes.
     let o = std::process::Command::new("bash")
         .arg("-c")

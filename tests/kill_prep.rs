@@ -115,5 +115,8 @@ fn killed_prep_with_new_settings_is_redone_on_rerun() {
     // And a rerun with the same settings trusts them all.
     let o = prep(&data, &out, "8").output().unwrap();
     let text = String::from_utf8_lossy(&o.stdout);
-    assert!(text.contains(&format!("0 prepared, {n} up to date")), "{text}");
+    assert!(
+        text.contains(&format!("0 prepared, {n} up to date")),
+        "{text}"
+    );
 }

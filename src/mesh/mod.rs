@@ -133,7 +133,11 @@ pub fn check(mesh: &InputMesh, path: &Path) -> Result<()> {
     check_count(mesh.vertices.len(), "vertices", path)?;
     check_count(mesh.faces.len(), "faces", path)?;
     let in_range = |x: f64| x.abs() <= f32::MAX as f64;
-    if let Some(i) = mesh.vertices.iter().position(|v| !v.iter().all(|&x| in_range(x))) {
+    if let Some(i) = mesh
+        .vertices
+        .iter()
+        .position(|v| !v.iter().all(|&x| in_range(x)))
+    {
         return bad(format!(
             "vertex {i} has a coordinate that is NaN, infinite or beyond +-3.4e38 (f32 range)"
         ));
@@ -141,7 +145,10 @@ pub fn check(mesh: &InputMesh, path: &Path) -> Result<()> {
     let nv = mesh.vertices.len();
     for (i, f) in mesh.faces.iter().enumerate() {
         if f.len() < 3 {
-            return bad(format!("face {i} has {} vertices (at least 3 needed)", f.len()));
+            return bad(format!(
+                "face {i} has {} vertices (at least 3 needed)",
+                f.len()
+            ));
         }
         if f.len() > MAX_POLYGON_CORNERS {
             return bad(format!(

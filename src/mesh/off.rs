@@ -18,7 +18,10 @@ pub fn read(reader: impl BufRead, path: &Path) -> Result<InputMesh> {
         inner: reader.lines(),
         number: 0,
     };
-    let (_, first) = lines.next_data().map_err(bad)?.ok_or_else(|| bad("empty OFF file".into()))?;
+    let (_, first) = lines
+        .next_data()
+        .map_err(bad)?
+        .ok_or_else(|| bad("empty OFF file".into()))?;
     let mut tokens = first.split_whitespace();
     check_magic(tokens.next().unwrap_or("")).map_err(bad)?;
     // The counts may share the `OFF` line (`OFF 8 6 0`).
@@ -33,10 +36,11 @@ pub fn read(reader: impl BufRead, path: &Path) -> Result<InputMesh> {
         (1, rest)
     };
     let count = |i: usize, what: &str| -> Result<usize> {
-        counts
-            .get(i)
-            .and_then(|s| s.parse().ok())
-            .ok_or_else(|| bad(format!("line {counts_line}: bad {what} count in OFF header")))
+        counts.get(i).and_then(|s| s.parse().ok()).ok_or_else(|| {
+            bad(format!(
+                "line {counts_line}: bad {what} count in OFF header"
+            ))
+        })
     };
     let (nv, nf) = (count(0, "vertex")?, count(1, "face")?);
     super::check_count(nv, "vertices", path)?;
@@ -51,14 +55,16 @@ pub fn read(reader: impl BufRead, path: &Path) -> Result<InputMesh> {
             .next_data()
             .map_err(bad)?
             .ok_or_else(|| bad(format!("truncated OFF file: {k} of {nv} vertices")))?;
-        mesh.vertices.push(vertex(&l).ok_or_else(|| bad(format!("line {n}: bad vertex `{}`", short(&l))))?);
+        mesh.vertices
+            .push(vertex(&l).ok_or_else(|| bad(format!("line {n}: bad vertex `{}`", short(&l))))?);
     }
     for k in 0..nf {
         let (n, l) = lines
             .next_data()
             .map_err(bad)?
             .ok_or_else(|| bad(format!("truncated OFF file: {k} of {nf} faces")))?;
-        mesh.faces.push(face(&l).map_err(|m| bad(format!("line {n}: {m}")))?);
+        mesh.faces
+            .push(face(&l).map_err(|m| bad(format!("line {n}: {m}")))?);
     }
     if let Some((n, _)) = lines.next_data().map_err(bad)? {
         return Err(bad(format!(
@@ -72,7 +78,10 @@ pub fn read(reader: impl BufRead, path: &Path) -> Result<InputMesh> {
 /// `STCNOFF`, ...). `4OFF` and `nOFF` (4 or n dimensions) and binary OFF are not ours to read.
 fn check_magic(magic: &str) -> std::result::Result<(), String> {
     let Some(prefix) = magic.strip_suffix("OFF") else {
-        return Err(format!("not an OFF file (first word `{}`, expected `OFF`)", short(magic)));
+        return Err(format!(
+            "not an OFF file (first word `{}`, expected `OFF`)",
+            short(magic)
+        ));
     };
     let rest = prefix.strip_prefix("ST").unwrap_or(prefix);
     let rest = rest.strip_prefix('C').unwrap_or(rest);
@@ -83,7 +92,10 @@ fn check_magic(magic: &str) -> std::result::Result<(), String> {
             "`{magic}` is a {}-dimensional OFF file; only 3-D meshes are supported",
             if r.ends_with('4') { "4" } else { "n" }
         )),
-        _ => Err(format!("not an OFF file (first word `{}`, expected `OFF`)", short(magic))),
+        _ => Err(format!(
+            "not an OFF file (first word `{}`, expected `OFF`)",
+            short(magic)
+        )),
     }
 }
 

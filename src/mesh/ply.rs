@@ -185,7 +185,8 @@ fn check_header(header: &Header) -> std::result::Result<(), String> {
     if let Some(f) = header.elements.get("face") {
         let list = f.properties.iter().find(|(n, _)| is_index_list(n));
         match list.map(|(_, p)| &p.data_type) {
-            Some(PropertyType::List(_, t)) if !matches!(t, ScalarType::Float | ScalarType::Double) => {}
+            Some(PropertyType::List(_, t))
+                if !matches!(t, ScalarType::Float | ScalarType::Double) => {}
             Some(_) => return Err("face `vertex_indices` must be a list of integers".into()),
             None => return Err("face element has no `vertex_indices` list".into()),
         }
@@ -199,14 +200,20 @@ fn payload_error(def: &ElementDef, e: &ply_rs_bw::parser::ParseError) -> String 
     let msg = e.to_string();
     if msg.contains("unsupported by the destination element") {
         return if name == "face" {
-            format!("a face has fewer than 3 vertex ids or a negative one{}", at_line(e.line()))
+            format!(
+                "a face has fewer than 3 vertex ids or a negative one{}",
+                at_line(e.line())
+            )
         } else {
             format!("element `{name}` has a property of an unusable type")
         };
     }
     match e.kind() {
         std::io::ErrorKind::UnexpectedEof => {
-            format!("truncated PLY: fewer than the {} `{name}` entries the header declares", def.count)
+            format!(
+                "truncated PLY: fewer than the {} `{name}` entries the header declares",
+                def.count
+            )
         }
         _ => format!("malformed `{name}` entry{}", at_line(e.line())),
     }

@@ -1,7 +1,6 @@
 //! Model configuration and the choice of attention implementation (DESIGN.md section 5,
 //! "Presets" and "Compact attention").
 
-
 /// Which attention implementation computes the model. Both compute the same function from the
 /// same checkpoint (see `compact.rs` for where they differ while training with dropout).
 #[derive(
@@ -103,7 +102,11 @@ impl Config {
         use crate::limits::*;
         let bad = |m: String| Err(crate::Error::invalid(format!("model config: {m}")));
         let ranges = [
-            ("in_dim", self.in_dim, crate::features::feature_width(MAX_EIGENVECTORS)),
+            (
+                "in_dim",
+                self.in_dim,
+                crate::features::feature_width(MAX_EIGENVECTORS),
+            ),
             ("num_classes", self.num_classes, MAX_CLASSES),
             ("d_t", self.d_t, MAX_WIDTH),
             ("d_p", self.d_p, MAX_WIDTH),

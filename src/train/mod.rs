@@ -166,9 +166,14 @@ pub fn run(args: &TrainArgs) -> Result<()> {
         return Err(Error::invalid("--epochs must be at least 1"));
     }
     if let Some(lr) = args.lr.filter(|lr| !(lr.is_finite() && *lr > 0.0)) {
-        return Err(Error::invalid(format!("--lr must be a positive number, got {lr}")));
+        return Err(Error::invalid(format!(
+            "--lr must be a positive number, got {lr}"
+        )));
     }
-    if let Some(wd) = args.weight_decay.filter(|wd| !(wd.is_finite() && *wd >= 0.0)) {
+    if let Some(wd) = args
+        .weight_decay
+        .filter(|wd| !(wd.is_finite() && *wd >= 0.0))
+    {
         return Err(Error::invalid(format!(
             "--weight-decay must be a non-negative number, got {wd}"
         )));
