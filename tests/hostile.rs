@@ -322,7 +322,7 @@ fn ply_and_bundle_readers_keep_memory_bounded() {
     let out = dir.path().join("out");
     let (kb, o) = peak_rss(&["prep", s(&data), "-o", s(&out)]);
     let err = String::from_utf8_lossy(&o.stderr);
-    assert!(err.contains("fewer than 3 vertex ids"), "{err}");
+    assert!(err.contains("a face has no vertex ids"), "{err}");
     assert!(kb < 200_000, "prep of a 10 MB PLY peaked at {kb} KiB");
 
     // `met inspect` reads the header first: a 3 GB sparse file and /dev/zero cost nothing.
@@ -518,7 +518,7 @@ fn messages_say_what_is_wrong() {
         b"ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nend_header\n0\n",
         "no `y` property",
     );
-    check("bad2.ply", b"ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 x\n", "malformed `face` entry");
+    check("bad2.ply", b"ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 x\n", "malformed or truncated `face` entry");
 
     // d_t 0 names the field; lr nan says there is no checkpoint yet.
     let data = dataset(d, &[("g", &grid(3))]);

@@ -53,9 +53,10 @@ impl PropertyAccess for Vertex {
     }
 }
 
-/// A face's vertex ids. A list with fewer than 3 ids, or a negative one, stops the parser at
-/// once (`UnsupportedType`; the header check has excluded every other cause of that answer),
-/// so a file of empty faces is refused at its first face, not after reading them all.
+/// A face's vertex ids. An empty list, or a negative id, stops the parser at once
+/// (`UnsupportedType`; the header check has excluded every other cause of that answer), so a
+/// file of empty faces (one byte each) is refused at its first face, not after reading them
+/// all. A short non-empty list is kept for [`super::check`] to report with its length.
 #[derive(Debug, Clone, Default)]
 struct Face {
     ids: Vec<u32>,
@@ -66,7 +67,7 @@ impl Face {
         if !is_index_list(name) {
             return Access::Ignored;
         }
-        if v.len() < 3 {
+        if v.is_empty() {
             return Access::UnsupportedType;
         }
         match v.iter().map(|&x| x.try_into().ok()).collect() {
@@ -201,7 +202,7 @@ fn payload_error(def: &ElementDef, e: &ply_rs_bw::parser::ParseError) -> String 
     if msg.contains("unsupported by the destination element") {
         return if name == "face" {
             format!(
-                "a face has fewer than 3 vertex ids or a negative one{}",
+                "a face has no vertex ids, or a negative one{}",
                 at_line(e.line())
             )
         } else {
@@ -215,7 +216,7 @@ fn payload_error(def: &ElementDef, e: &ply_rs_bw::parser::ParseError) -> String 
                 def.count
             )
         }
-        _ => format!("malformed `{name}` entry{}", at_line(e.line())),
+        _ => format!("malformed or truncated `{name}` entry{}", at_line(e.line())),
     }
 }
 
