@@ -15,7 +15,8 @@ use crate::error::{Error, Result};
 use crate::limits::MAX_MESH_ELEMENTS;
 use ply_rs_bw::parser::{Parser, Reader};
 use ply_rs_bw::ply::{
-    ElementDef, Header, PropertyAccess, PropertyAccessResult as Access, PropertyType, ScalarType,
+    DefaultElement, ElementDef, Header, Property, PropertyAccess, PropertyAccessResult as Access,
+    PropertyType, ScalarType,
 };
 use std::io::BufRead;
 use std::path::Path;
@@ -237,9 +238,7 @@ pub enum Colors<'a> {
 /// Write `mesh` as a binary little-endian PLY (double `x y z`, polygons as a uchar-counted int
 /// list), with `colors` and one `comment` line.
 pub fn write(path: &Path, mesh: &InputMesh, colors: Colors, comment: &str) -> Result<()> {
-    use ply_rs_bw::ply::{
-        Addable, ElementDef, Encoding, Ply, PropertyDef, PropertyType, ScalarType,
-    };
+    use ply_rs_bw::ply::{Addable, ElementDef, Encoding, Ply, PropertyDef, PropertyType};
     let (face_rgb, vertex_rgb) = match colors {
         Colors::None => (None, None),
         Colors::Face(c) => (Some(c), None),
