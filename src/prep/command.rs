@@ -21,16 +21,16 @@ pub struct PrepArgs {
     #[arg(short, long, default_value = "prepared")]
     pub out: PathBuf,
     /// Simplify meshes with more vertices than this.
-    #[arg(long, default_value_t = 1200)]
+    #[arg(long, default_value_t = PrepSettings::default().max_vertices)]
     pub max_vertices: usize,
     /// Simplify meshes with more faces than this; also the padded size N of every bundle.
-    #[arg(long, default_value_t = 2412)]
+    #[arg(long, default_value_t = PrepSettings::default().max_faces)]
     pub max_faces: usize,
     /// E, the number of Laplacian eigenvectors per face.
-    #[arg(long, default_value_t = 16)]
+    #[arg(long, default_value_t = PrepSettings::default().eigenvectors)]
     pub eigenvectors: usize,
     /// Lambda: a mesh with V vertices gets round(V / lambda) Ward clusters.
-    #[arg(long, default_value_t = 8.0)]
+    #[arg(long, default_value_t = PrepSettings::default().lambda)]
     pub lambda: f64,
     /// Worker threads (default: every core).
     #[arg(short, long)]
@@ -64,6 +64,12 @@ enum Outcome {
 pub fn run(args: &PrepArgs) -> Result<()> {
     let settings = args.settings();
     settings.check()?;
+    if let Some(j) = args.jobs.filter(|&j| j > crate::limits::MAX_JOBS) {
+        return Err(Error::invalid(format!(
+            "--jobs {j} is over the limit of {}",
+            crate::limits::MAX_JOBS
+        )));
+    }
     match Contents::open(&args.dir)? {
         Contents::One(ds) => prepare_set(args, &ds, &args.out).and_then(|r| r.check()),
         Contents::Several(sets) => run_sets(args, &sets),
@@ -106,12 +112,12 @@ pub const SETS_FILE: &str = "sets.json";
 fn run_sets(args: &PrepArgs, sets: &[(String, PathBuf)]) -> Result<()> {
     let start = Instant::now();
     let names: Vec<&str> = sets.iter().map(|(n, _)| n.as_str()).collect();
-    println!(
+    crate::error::print_line(&format!(
         "met prep: {} holds {} data sets: {}",
         args.dir.display(),
         sets.len(),
         names.join(", ")
-    );
+    ))?;
     let mut reports = Vec::with_capacity(sets.len());
     for (name, dir) in sets {
         let out = args.out.join(name);
@@ -143,7 +149,7 @@ fn run_sets(args: &PrepArgs, sets: &[(String, PathBuf)]) -> Result<()> {
         .iter()
         .map(|r| format!("{} ({})", r.name, r.layout))
         .collect();
-    println!(
+    crate::error::print_line(&format!(
         "met prep: {} sets [{}]: {} meshes, {} prepared, {} up to date, {} failed, {} sets \
          unreadable, {:.1} s -> {}",
         reports.len(),
@@ -155,7 +161,7 @@ fn run_sets(args: &PrepArgs, sets: &[(String, PathBuf)]) -> Result<()> {
         broken,
         start.elapsed().as_secs_f64(),
         sets_path.display()
-    );
+    ))?;
     if broken > 0 || sum(|r| r.failed) > 0 {
         return Err(Error::invalid(format!(
             "{} failed meshes and {broken} unreadable sets (listed in {})",
@@ -182,6 +188,19 @@ fn prepare_set(args: &PrepArgs, ds: &Dataset, out: &Path) -> Result<SetReport> {
         && Manifest::load(&manifest_path).is_ok_and(|m| {
             m.settings == settings && m.classes == ds.classes && m.layout == ds.layout.name()
         });
+    // The manifest vouches for the bundles beside it. Before any bundle is rewritten with
+    // other settings it goes, so that a run killed half-way leaves no manifest to trust a mix
+    // of old and new bundles by (the rerun then prepares everything again).
+    if !reuse && manifest_path.exists() {
+        std::fs::remove_file(&manifest_path).map_err(|e| Error::io(&manifest_path, e))?;
+    }
+    // Temporary files of a run that was killed (this command owns `out` while it runs).
+    crate::atomic::remove_stale_temps(out)?;
+    let splits: std::collections::BTreeSet<&str> =
+        ds.items.iter().map(|i| i.split.as_str()).collect();
+    for split in splits {
+        crate::atomic::remove_stale_temps(&out.join(split))?;
+    }
     let outcomes = prepare_items(args, ds, out, reuse)?;
     let mut splits: BTreeMap<String, Vec<String>> = BTreeMap::new();
     let mut failed = Vec::new();
@@ -222,7 +241,7 @@ fn prepare_set(args: &PrepArgs, ds: &Dataset, out: &Path) -> Result<SetReport> {
         .iter()
         .map(|(s, v)| format!("{s} {}", v.len()))
         .collect();
-    println!(
+    crate::error::print_line(&format!(
         "met prep: {} layout, {} meshes ({}): {written} prepared, {kept} up to date, {} failed, \
          {:.1} s -> {}",
         ds.layout.name(),
@@ -231,7 +250,7 @@ fn prepare_set(args: &PrepArgs, ds: &Dataset, out: &Path) -> Result<SetReport> {
         manifest.failed.len(),
         start.elapsed().as_secs_f64(),
         manifest_path.display()
-    );
+    ))?;
     Ok(SetReport {
         name: String::new(),
         layout: ds.layout.name().into(),
