@@ -77,7 +77,10 @@ fn main() -> anyhow::Result<()> {
     let samples = data.load_split("test")?;
     let bundles: Vec<&met::bundle::Bundle> = samples.iter().map(|s| &s.bundle).collect();
     let agreement = met::builtin::label_agreement(&f32_model, &f16_model, &bundles, &device)?;
-    eprintln!("f16 labels equal f32 labels on {:.4}% of test faces", 100.0 * agreement);
+    eprintln!(
+        "f16 labels equal f32 labels on {:.4}% of test faces",
+        100.0 * agreement
+    );
     anyhow::ensure!(agreement >= 0.999, "f16 storage changes too many labels");
     let card = met::builtin::Card {
         f16_label_agreement: Some(agreement),

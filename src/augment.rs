@@ -12,9 +12,7 @@ use crate::bundle::Bundle;
 use rand::Rng;
 
 /// Which random rotation training applies to each mesh.
-#[derive(
-    Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, clap::ValueEnum,
-)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum Rotation {
     /// No rotation: the meshes keep the heading they were prepared in.
@@ -186,7 +184,13 @@ pub fn augment(bundle: &mut Bundle, settings: &AugmentSettings, rng: &mut impl R
 /// that a model ignores heading (`met eval --turn`).
 pub fn turn_about_up(bundle: &mut Bundle, angle: f64) {
     let e = bundle.feature_dim() - 12;
-    transform(bundle, &rotation_about_y(angle), 1.0, [0.0; 3], &vec![1.0; e]);
+    transform(
+        bundle,
+        &rotation_about_y(angle),
+        1.0,
+        [0.0; 3],
+        &vec![1.0; e],
+    );
 }
 
 /// v -> scale * rot v + shift for every vertex, n -> rot n, eigenvector column j times signs[j].
@@ -316,7 +320,12 @@ mod tests {
             let mut b = orig.clone();
             augment(&mut b, &settings, &mut rng);
             let d = b.feature_dim();
-            for (row, old) in b.features.chunks_exact(d).zip(orig.features.chunks_exact(d)).take(2) {
+            for (row, old) in b
+                .features
+                .chunks_exact(d)
+                .zip(orig.features.chunks_exact(d))
+                .take(2)
+            {
                 for v in 0..4 {
                     // y (and the normal's y) unchanged; the horizontal length unchanged.
                     assert!((row[3 * v + 1] - old[3 * v + 1]).abs() < 1e-6);
@@ -338,7 +347,14 @@ mod tests {
             assert_eq!(det, 1.0, "matrix {i}");
         }
         let ups: Vec<[f32; 3]> = AXIS_UP.iter().map(|m| apply(m, &[0.0, 1.0, 0.0])).collect();
-        let want = [[0., 1., 0.], [0., -1., 0.], [1., 0., 0.], [-1., 0., 0.], [0., 0., 1.], [0., 0., -1.]];
+        let want = [
+            [0., 1., 0.],
+            [0., -1., 0.],
+            [1., 0., 0.],
+            [-1., 0., 0.],
+            [0., 0., 1.],
+            [0., 0., -1.],
+        ];
         assert_eq!(ups, want);
     }
 

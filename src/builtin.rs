@@ -73,7 +73,10 @@ impl Builtin {
 
     pub fn card(&self) -> Result<Card> {
         serde_json::from_str(self.card).map_err(|e| {
-            Error::input(Path::new(self.name).join("card.json"), format!("not valid: {e}"))
+            Error::input(
+                Path::new(self.name).join("card.json"),
+                format!("not valid: {e}"),
+            )
         })
     }
 
@@ -166,7 +169,12 @@ fn print(text: &str) -> Result<()> {
 /// Write `models/<name>/` from a trained model directory (or run folder): config.json with
 /// `classes` renamed to `class_names` when given, the weights in f16 (half the size; the labels
 /// they give are checked against f32 in tests/builtin_models.rs), and `card`.
-pub fn export(model: &Path, class_names: Option<Vec<String>>, card: &Card, out: &Path) -> Result<()> {
+pub fn export(
+    model: &Path,
+    class_names: Option<Vec<String>>,
+    card: &Card,
+    out: &Path,
+) -> Result<()> {
     let dir = checkpoint::resolve(model)?;
     let mut info = checkpoint::read_info(&dir)?;
     if let Some(names) = class_names {

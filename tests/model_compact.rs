@@ -34,7 +34,10 @@ fn assert_agree(model: &MeT, bundles: &[&Bundle], what: &str) {
     let (dense, compact) = both(model, bundles);
     let d = rel_diff(&dense, &compact);
     eprintln!("{what}: compact vs dense {d:.2e}");
-    assert!(d < LOGIT_TOL, "{what}: compact differs from dense by {d:.2e}");
+    assert!(
+        d < LOGIT_TOL,
+        "{what}: compact differs from dense by {d:.2e}"
+    );
 }
 
 #[test]

@@ -2,14 +2,14 @@
 //! that re-read to the same faces with one colour per class, PNG renders whose colours follow
 //! the visible area, text labels, folder runs that finish past a broken mesh; and `met plot`.
 
+mod common;
 #[path = "common/meshes.rs"]
 mod meshes;
-mod common;
+use common::{assert_fails_with, met, s, stderr};
 use meshes::*;
 use met::mesh::InputMesh;
 use met::output::{self, class_color, ColorMode, Labelled};
 use std::path::PathBuf;
-use common::{assert_fails_with, met, s, stderr};
 
 fn classes3() -> Vec<String> {
     ["low part", "middle", "high"].map(String::from).to_vec()

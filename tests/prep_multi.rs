@@ -1,13 +1,13 @@
 //! `met prep DIR` on a folder of several data sets: each set into `<out>/<set>/` with its own
 //! manifest, `sets.json` naming each set's layout, and `met eval --data <out>/<set>` on one.
 
+mod common;
 #[path = "common/meshes.rs"]
 mod meshes;
-mod common;
+use common::{met, s, stderr};
 use meshes::*;
 use met::prep::Manifest;
 use std::path::Path;
-use common::{met, s, stderr};
 
 fn link_or_copy(from: &Path, to: &Path) {
     #[cfg(unix)]

@@ -34,9 +34,28 @@ fn stop_at_then_resume_keeps_the_runs_settings() {
     let (d, r) = (data.to_str().unwrap(), run.to_str().unwrap());
     met(&["prep", fixture.to_str().unwrap(), "-o", d]);
     met(&[
-        "train", "--data", d, "--out", r, "--epochs", "3", "--stop-at", "1", "--batch-size", "2",
-        "--micro-batch", "1", "--lr", "1e-3", "--weight-decay", "0.05", "--schedule", "cosine",
-        "--rotate", "axes", "--no-translate",
+        "train",
+        "--data",
+        d,
+        "--out",
+        r,
+        "--epochs",
+        "3",
+        "--stop-at",
+        "1",
+        "--batch-size",
+        "2",
+        "--micro-batch",
+        "1",
+        "--lr",
+        "1e-3",
+        "--weight-decay",
+        "0.05",
+        "--schedule",
+        "cosine",
+        "--rotate",
+        "axes",
+        "--no-translate",
     ]);
     let s = state(&run);
     assert_eq!(s["epoch"], 1);
@@ -50,11 +69,19 @@ fn stop_at_then_resume_keeps_the_runs_settings() {
     assert_eq!(s["augment"]["rotate"], "axes");
     assert_eq!(s["augment"]["translate"], 0.0);
 
-    met(&["train", "--data", d, "--out", r, "--epochs", "3", "--resume"]);
+    met(&[
+        "train", "--data", d, "--out", r, "--epochs", "3", "--resume",
+    ]);
     let s2 = state(&run);
     assert_eq!(s2["epoch"], 3);
     assert_eq!(s2["step"].as_u64().unwrap(), 3 * steps_per_epoch);
-    for key in ["batch_size", "micro_batch", "optimizer", "schedule", "augment"] {
+    for key in [
+        "batch_size",
+        "micro_batch",
+        "optimizer",
+        "schedule",
+        "augment",
+    ] {
         assert_eq!(s2[key], s[key], "{key} changed on resume");
     }
     let lines = std::fs::read_to_string(run.join("metrics.jsonl")).unwrap();

@@ -31,7 +31,14 @@ impl Default for AdamWParams {
 
 /// Learning rate as a function of the optimiser step.
 #[derive(
-    Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize,
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Eq,
+    Default,
+    serde::Serialize,
+    serde::Deserialize,
     clap::ValueEnum,
 )]
 #[serde(rename_all = "lowercase")]

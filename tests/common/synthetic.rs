@@ -154,6 +154,7 @@ pub fn synthetic_data(dir: &Path, n_train: usize, n_test: usize) -> PathBuf {
 pub fn write_manifest(out: &Path, splits: BTreeMap<String, Vec<String>>) {
     let settings = PrepSettings {
         pad_to: PAD,
+        max_faces: PAD,
         eigenvectors: E,
         ..PrepSettings::default()
     };
