@@ -14,7 +14,7 @@ use candle_nn::{Optimizer, VarBuilder, VarMap};
 use met::bundle::Bundle;
 use met::model::{Attention, Batch, Config, MeT, MultiHeadAttention};
 use met::prep::PrepSettings;
-use met::train::Preset;
+use met::model::Preset;
 use std::process::Command;
 use std::time::Instant;
 

@@ -131,7 +131,7 @@ pub fn run(args: &ModelsArgs) -> Result<()> {
                 v
             })
             .collect();
-        let text = serde_json::to_string_pretty(&cards).map_err(|e| Error::invalid(e))?;
+        let text = serde_json::to_string_pretty(&cards).map_err(Error::invalid)?;
         return print(&(text + "\n"));
     }
     let mut out = String::new();

@@ -280,6 +280,8 @@ impl CompactIndex {
         let mut face_cluster = vec![0u32; b * f];
         let mut cluster_ids = vec![0u32; b * mc];
         let mut sa_p_bias = vec![NEG_INF; b * mc];
+        // `m` indexes the flat per-batch arrays, not only `members`.
+        #[allow(clippy::needless_range_loop)]
         for m in 0..b {
             for i in 0..f {
                 let row = m * f + i;
