@@ -12,9 +12,9 @@
 use candle_core::{DType, Device, Tensor};
 use candle_nn::{Optimizer, VarBuilder, VarMap};
 use met::bundle::Bundle;
+use met::model::Preset;
 use met::model::{Attention, Batch, Config, MeT, MultiHeadAttention};
 use met::prep::PrepSettings;
-use met::model::Preset;
 use std::process::Command;
 use std::time::Instant;
 

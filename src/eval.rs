@@ -173,7 +173,7 @@ fn bundle_faces(b: &Bundle) -> Vec<[u32; 3]> {
 /// Run `met eval`.
 pub fn run(args: &EvalArgs) -> Result<()> {
     if let Some(p) = &args.confusion_png {
-        crate::plot::picture_kind(p)?; // refuse a bad name before the work
+        crate::output::chart::picture_kind(p)?; // refuse a bad name before the work
     }
     let report = evaluate(args)?;
     eprint!("{}", table(&report));
@@ -189,12 +189,12 @@ pub fn run(args: &EvalArgs) -> Result<()> {
             data.unwrap_or_default(),
             report.split
         );
-        let picture = crate::plot::Confusion {
+        let picture = crate::output::chart::Confusion {
             classes: &report.classes,
             counts: &report.summary.confusion,
             title: &title,
         };
-        crate::plot::draw(path, size, &picture)?;
+        crate::output::chart::draw(path, size, &picture)?;
     }
     let json = serde_json::to_string_pretty(&report).map_err(|e| Error::invalid(e.to_string()))?;
     crate::error::print(&format!("{json}\n"))

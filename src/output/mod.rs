@@ -6,6 +6,7 @@
 //! class names) and writes through [`crate::atomic`]. Colours come from [`PALETTE`], so the same
 //! class has the same colour in every file and in labels.json's legend.
 
+pub mod chart;
 pub mod glb;
 pub mod obj;
 pub mod ply;
