@@ -5,16 +5,21 @@
 //! `cargo bench --bench model` (release). Every case runs in a child process of this binary so
 //! that its peak memory (VmHWM of /proc/self/status) is its own. Environment:
 //! `MET_BENCH_CASES=paper-dense-train,...` to run a subset; `MET_BENCH_REPS` (default 3) timed
-//! repetitions after one warm-up (dense paper cases run once, no warm-up: they take minutes).
+//! repetitions after one warm-up (dense paper cases run once, no warm-up: they take minutes);
+//! `MET_BENCH_JOBS` worker threads of the forward and train cases (default: every core; the
+//! meshes run in parallel, each with single-threaded ops, as in `met train` and `met eval`).
 //! FLOP figures are matrix-product FLOPs per mesh counted from the shapes (elementwise work
 //! such as masking and softmax is not counted); a train step is counted as 3x forward.
 
 use candle_core::{DType, Device, Tensor};
-use candle_nn::{Optimizer, VarBuilder, VarMap};
+use candle_nn::{VarBuilder, VarMap};
 use met::bundle::Bundle;
 use met::model::Preset;
-use met::model::{Attention, Batch, Config, MeT, MultiHeadAttention};
+use met::model::{Attention, Config, MeT, MultiHeadAttention};
+use met::parallel::Workers;
 use met::prep::PrepSettings;
+use met::train::optim::{AdamW, AdamWParams};
+use met::train::step::Step;
 use std::process::Command;
 use std::time::Instant;
 
@@ -60,30 +65,6 @@ fn seeded_model(
     .expect("model");
     met::model::seeded_init(&varmap, seed).expect("init");
     (cfg, varmap, model)
-}
-
-/// Mean cross-entropy over the labelled real faces of a batch (logits [B, N, C]).
-fn loss(logits: &Tensor, bundles: &[&Bundle]) -> candle_core::Result<Tensor> {
-    let (b, n, c) = logits.dims3()?;
-    let (mut rows, mut targets) = (Vec::new(), Vec::new());
-    for (m, x) in bundles.iter().enumerate() {
-        for i in (0..n).filter(|&i| x.valid[i] == 1 && x.labels[i] >= 0) {
-            rows.push((m * n + i) as u32);
-            targets.push(x.labels[i] as u32);
-        }
-    }
-    let rows = Tensor::new(rows, logits.device())?;
-    let targets = Tensor::new(targets, logits.device())?;
-    let picked = logits.reshape((b * n, c))?.index_select(&rows, 0)?;
-    candle_nn::loss::cross_entropy(&picked, &targets)
-}
-
-fn all_finite(t: &Tensor) -> bool {
-    let v = t
-        .flatten_all()
-        .and_then(|t| t.to_vec1::<f32>())
-        .expect("logits");
-    v.iter().all(|x| x.is_finite())
 }
 
 fn peak_rss_mib() -> f64 {
@@ -156,8 +137,23 @@ fn flops(cfg: &Config, attention: Attention, x: &Bundle) -> f64 {
     }
 }
 
+/// Worker threads of the mesh-parallel cases: `MET_BENCH_JOBS`, default every core.
+fn workers() -> Workers {
+    let jobs = std::env::var("MET_BENCH_JOBS")
+        .ok()
+        .and_then(|j| j.parse().ok());
+    Workers::new(jobs, &Device::Cpu).expect("workers")
+}
+
 /// One case in this (child) process; prints one tab-separated result line.
+///
+/// forward: `met::eval::score` over the batch (one mesh per pass, the passes on the workers);
+/// train: one optimiser step of `met train` (one mesh per micro-batch on the workers, dropout
+/// 0.1, gradients summed in batch order, AdamW).
 fn run_case(preset: &str, attention: Attention, train: bool, reps: usize, warmup: bool) {
+    // As `met train` and `met eval` do at start-up (bin/met.rs).
+    met::model::alloc::tune_malloc();
+    let workers = workers();
     let meshes = meshes(preset == "paper" && attention == Attention::Dense);
     let bundles: Vec<&Bundle> = meshes.iter().collect();
     let which = if preset == "paper" {
@@ -166,21 +162,31 @@ fn run_case(preset: &str, attention: Attention, train: bool, reps: usize, warmup
         Preset::Small
     };
     let (cfg, varmap, model) = seeded_model(which, &bundles, 4, 1);
-    let batch = Batch::from_bundles(&bundles, &Device::Cpu).expect("batch");
-    let mut opt = candle_nn::AdamW::new(varmap.all_vars(), candle_nn::ParamsAdamW::default())
-        .expect("optimiser");
+    let mut opt = AdamW::new(&varmap, AdamWParams::default()).expect("optimiser");
     let eval_vb = met::model::detached(&varmap, &Device::Cpu);
     let eval_model = met::model::MeT::new(&cfg, eval_vb).expect("model");
-    let step = |opt: &mut candle_nn::AdamW| {
+    let ids: Vec<usize> = (0..bundles.len()).collect();
+    let step = |opt: &mut AdamW| {
         if train {
-            let logits = model.forward(&batch, attention, true).expect("forward");
-            opt.backward_step(&loss(&logits, &bundles).expect("loss"))
-                .expect("backward");
+            let step = Step {
+                model: &model,
+                vars: opt.vars(),
+                attention,
+                device: &Device::Cpu,
+                workers: &workers,
+                micro: 1,
+                augment: None,
+                seed: 1,
+                epoch: 1,
+            };
+            let out = step.gradients(&bundles, &ids, opt.step + 1).expect("step");
+            assert!(out.bad_loss.is_none());
+            opt.apply(&out.grads.grads).expect("update");
         } else {
-            let logits = eval_model
-                .forward(&batch, attention, false)
-                .expect("forward");
-            assert!(all_finite(&logits));
+            let scores =
+                met::eval::score(&eval_model, &bundles, 1, attention, &Device::Cpu, &workers)
+                    .expect("forward");
+            assert!(scores.loss.is_some_and(f64::is_finite));
         }
     };
     if warmup {
@@ -198,9 +204,10 @@ fn run_case(preset: &str, attention: Attention, train: bool, reps: usize, warmup
         / bundles.len() as f64
         * if train { 3.0 } else { 1.0 };
     println!(
-        "RESULT\t{preset}\t{attention:?}\t{}\t{}\t{:.3}\t{:.3}\t{:.1}\t{:.1}\t{:.1}",
+        "RESULT\t{preset}\t{attention:?}\t{}\t{}\t{}\t{:.3}\t{:.3}\t{:.1}\t{:.1}\t{:.1}",
         if train { "train" } else { "forward" },
         bundles.len(),
+        workers.jobs(),
         secs / bundles.len() as f64,
         bundles.len() as f64 / secs,
         peak_rss_mib(),
@@ -312,7 +319,7 @@ fn main() {
         HUMAN.1,
         std::thread::available_parallelism().map_or(0, |n| n.get())
     );
-    println!("preset\tpath\tmode\tB\ts/mesh\tmeshes/s\tpeak MiB\tGFLOP/mesh\tGFLOP/s");
+    println!("preset\tpath\tmode\tB\tjobs\ts/mesh\tmeshes/s\tpeak MiB\tGFLOP/mesh\tGFLOP/s");
     for case in wanted {
         let out = Command::new(&exe)
             .args(["--case", &case])

@@ -66,6 +66,12 @@ impl Bundle {
         self.meta.num_faces
     }
 
+    /// Whether any real face carries a label (a mesh without any adds nothing to a loss).
+    pub fn has_labels(&self) -> bool {
+        let f = self.num_faces().min(self.labels.len());
+        self.labels[..f].iter().any(|&l| l >= 0)
+    }
+
     /// Check that every tensor has the shape the schema and the metadata say, and holds values
     /// the model and the metrics can use: labels -1 or a class id below [`MAX_CLASSES`], finite
     /// non-negative areas, finite coordinates and features, in-range indices. `path` names the

@@ -8,6 +8,8 @@
 //! A killed run therefore leaves the previous complete checkpoint, never a mix of two.
 
 use crate::bundle::Bundle;
+/// `--device` lives in its own module; re-exported here for the commands that load models.
+pub use crate::device::DeviceArg;
 use crate::error::{Error, Result};
 use crate::limits::MAX_WEIGHTS_BYTES;
 use crate::model::{Attention, Config, MeT};
@@ -497,30 +499,6 @@ pub fn assign_varmap(
         var.set(&t.to_dtype(var.dtype())?)?;
     }
     Ok(())
-}
-
-/// `--device`: where tensors live.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
-pub enum DeviceArg {
-    #[default]
-    Cpu,
-    /// The first CUDA GPU (needs a build with `--features cuda`).
-    Cuda,
-}
-
-impl DeviceArg {
-    pub fn device(self) -> Result<Device> {
-        match self {
-            DeviceArg::Cpu => Ok(Device::Cpu),
-            #[cfg(feature = "cuda")]
-            DeviceArg::Cuda => Device::new_cuda(0)
-                .map_err(|e| Error::invalid(format!("cannot open CUDA device 0: {e}"))),
-            #[cfg(not(feature = "cuda"))]
-            DeviceArg::Cuda => Err(Error::invalid(
-                "--device cuda: this met was built without CUDA; rebuild with `cargo build --release --features cuda`",
-            )),
-        }
-    }
 }
 
 #[cfg(test)]

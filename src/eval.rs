@@ -3,11 +3,12 @@
 //! stdout, a readable table to stderr.
 
 use crate::bundle::Bundle;
-use crate::checkpoint::DeviceArg;
 use crate::data::PreparedData;
+use crate::device::DeviceArg;
 use crate::error::{Error, Result};
 use crate::metrics::{self, MeshPrediction, Metrics, Summary};
 use crate::model::{Attention, Batch, MeT};
+use crate::parallel::Workers;
 use candle_core::Device;
 use std::path::{Path, PathBuf};
 
@@ -43,6 +44,9 @@ pub struct EvalArgs {
     /// Also draw the confusion matrix (rows: truth, columns: predicted) as a PNG (or .svg).
     #[arg(long, value_name = "FILE")]
     pub confusion_png: Option<PathBuf>,
+    /// Forward passes run at once, each on one core (default: every core).
+    #[arg(short, long)]
+    pub jobs: Option<usize>,
 }
 
 /// Scores of one mesh.
@@ -79,6 +83,7 @@ pub fn evaluate(args: &EvalArgs) -> Result<EvalReport> {
         return Err(Error::invalid("--batch-size must be at least 1"));
     }
     let device = args.device.device()?;
+    let workers = Workers::new(args.jobs, &device)?;
     let loaded = crate::builtin::load_model(&args.model, &device)?;
     let info = &loaded.info;
     let data = PreparedData::open(&args.data)?;
@@ -98,14 +103,20 @@ pub fn evaluate(args: &EvalArgs) -> Result<EvalReport> {
     let attention = args.attention.unwrap_or(info.attention);
     let bundles: Vec<&Bundle> = samples.iter().map(|s| &s.bundle).collect();
     let t0 = std::time::Instant::now();
-    let outputs = infer(&loaded.model, &bundles, args.batch_size, attention, &device)?;
+    let scores = score(
+        &loaded.model,
+        &bundles,
+        args.batch_size,
+        attention,
+        &device,
+        &workers,
+    )?;
     let secs = t0.elapsed().as_secs_f64();
 
-    let mut all = Metrics::new(info.classes.len());
+    let mut all = scores.metrics;
     let mut per_mesh = Vec::with_capacity(samples.len());
     let mut skipped = Vec::new();
-    let (mut loss_sum, mut loss_n) = (0.0, 0usize);
-    for out in &outputs {
+    for out in &scores.per_mesh {
         let s = &samples[out.index];
         let b = &s.bundle;
         let f = b.num_faces();
@@ -114,7 +125,6 @@ pub fn evaluate(args: &EvalArgs) -> Result<EvalReport> {
             predicted: &out.predicted[..f],
             area: &b.area[..f],
         };
-        all.add(&pred);
         let mut one = Metrics::new(info.classes.len());
         one.add(&pred);
         let one = one.summary();
@@ -135,10 +145,6 @@ pub fn evaluate(args: &EvalArgs) -> Result<EvalReport> {
         } else {
             None
         };
-        if let Some(l) = out.loss {
-            loss_sum += l;
-            loss_n += 1;
-        }
         per_mesh.push(MeshReport {
             source: b.meta.source.clone(),
             area_accuracy: (one.meshes > 0).then_some(one.area_accuracy),
@@ -153,7 +159,7 @@ pub fn evaluate(args: &EvalArgs) -> Result<EvalReport> {
         split: args.split.clone(),
         attention,
         classes: info.classes.clone(),
-        loss: (loss_n > 0).then(|| loss_sum / loss_n as f64),
+        loss: scores.loss,
         summary: all.summary(),
         meshes_per_second: samples.len() as f64 / secs.max(1e-9),
         per_mesh,
@@ -254,8 +260,8 @@ pub fn table(r: &EvalReport) -> String {
     t
 }
 
-/// One mesh's output of [`infer`].
-pub struct Inferred {
+/// One mesh's output of [`score`].
+pub struct Scored {
     /// Index into the bundles given.
     pub index: usize,
     /// predicted: [N] argmax class per row (padding rows included)
@@ -264,28 +270,81 @@ pub struct Inferred {
     pub loss: Option<f64>,
 }
 
-/// Run `model` in eval mode over `bundles`, `micro` meshes per forward pass.
-pub fn infer(
+/// What [`score`] finds over a set of meshes.
+pub struct Scores {
+    /// One per bundle, in the order given.
+    pub per_mesh: Vec<Scored>,
+    /// Every mesh's faces (soft-edge accuracy not included).
+    pub metrics: Metrics,
+    /// Mean loss over the labelled meshes; `None` without any.
+    pub loss: Option<f64>,
+}
+
+/// Run `model` in eval mode over `bundles`: `micro` meshes per forward pass, the passes spread
+/// over `workers`. Used by `met eval` and by the validation of `met train`.
+pub fn score(
     model: &MeT,
     bundles: &[&Bundle],
     micro: usize,
     attention: Attention,
     device: &Device,
-) -> Result<Vec<Inferred>> {
-    let mut out = Vec::with_capacity(bundles.len());
-    for (c, chunk) in bundles.chunks(micro.max(1)).enumerate() {
-        let input = Batch::from_bundles(chunk, device)?;
-        let logits = model.forward(&input, attention, false)?.detach();
-        let targets = crate::data::targets(chunk, device)?;
-        let losses = crate::data::weighted_cross_entropy(&logits, &targets)?.to_vec1::<f32>()?;
-        let rows = crate::data::argmax_rows(&logits)?;
-        for (j, predicted) in rows.into_iter().enumerate() {
-            out.push(Inferred {
-                index: c * micro.max(1) + j,
-                predicted,
-                loss: crate::train::has_labels(chunk[j]).then_some(losses[j] as f64),
-            });
-        }
-    }
-    Ok(out)
+    workers: &Workers,
+) -> Result<Scores> {
+    let micro = micro.max(1);
+    let chunks: Vec<&[&Bundle]> = bundles.chunks(micro).collect();
+    let num_classes = model.config().num_classes;
+    let mut scores = Scores {
+        per_mesh: Vec::with_capacity(bundles.len()),
+        metrics: Metrics::new(num_classes),
+        loss: None,
+    };
+    let (mut loss_sum, mut loss_n) = (0.0, 0usize);
+    workers.ordered(
+        chunks.len(),
+        |c| score_chunk(model, chunks[c], attention, device),
+        |c, rows| {
+            for (j, (predicted, loss)) in rows.into_iter().enumerate() {
+                let index = c * micro + j;
+                let b = bundles[index];
+                let f = b.num_faces();
+                scores.metrics.add(&MeshPrediction {
+                    labels: &b.labels[..f],
+                    predicted: &predicted[..f],
+                    area: &b.area[..f],
+                });
+                if let Some(l) = loss {
+                    loss_sum += l;
+                    loss_n += 1;
+                }
+                scores.per_mesh.push(Scored {
+                    index,
+                    predicted,
+                    loss,
+                });
+            }
+            Ok(())
+        },
+    )?;
+    scores.loss = (loss_n > 0).then(|| loss_sum / loss_n as f64);
+    Ok(scores)
+}
+
+/// (predicted rows, loss of a labelled mesh) of one forward pass.
+fn score_chunk(
+    model: &MeT,
+    chunk: &[&Bundle],
+    attention: Attention,
+    device: &Device,
+) -> Result<Vec<(Vec<u32>, Option<f64>)>> {
+    let input = Batch::from_bundles(chunk, device)?;
+    let logits = model.forward(&input, attention, false)?.detach();
+    let targets = crate::data::targets(chunk, device)?;
+    let losses = crate::data::weighted_cross_entropy(&logits, &targets)?.to_vec1::<f32>()?;
+    let rows = crate::data::argmax_rows(&logits)?;
+    Ok(rows
+        .into_iter()
+        .zip(chunk)
+        .zip(losses)
+        .map(|((row, b), l)| (row, b.has_labels().then_some(l as f64)))
+        .collect())
 }

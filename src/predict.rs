@@ -10,7 +10,8 @@
 //! after every other mesh is written.
 
 use crate::bundle::Bundle;
-use crate::checkpoint::{DeviceArg, LoadedModel};
+use crate::checkpoint::LoadedModel;
+use crate::device::DeviceArg;
 use crate::error::{Error, Result};
 use crate::mesh::InputMesh;
 use crate::model::{Attention, Batch};

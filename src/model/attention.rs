@@ -1,11 +1,12 @@
 //! Multi-head attention with an additive mask (DESIGN.md section 5: CT, SA_t, SA_p), in the dense
 //! form of the reference path. The compact path (`compact.rs`) reuses the same projections.
 //!
-//! Softmax is `candle_nn::ops::softmax`, built from max/exp/sum ops, because
-//! `softmax_last_dim` has no backward pass.
+//! Softmax is layers.rs's (fused on the CPU, else candle_nn's composed one, because
+//! `softmax_last_dim` has no backward pass).
 
-use super::layers::{split_heads, Linear};
-use candle_core::{Module, Result, Tensor, D};
+use super::fused::Ops;
+use super::layers::{softmax, split_heads, Linear};
+use candle_core::{Module, Result, Tensor};
 use candle_nn::VarBuilder;
 
 /// MHA with projections `q` [d, q_in], `k` and `v` [d, kv_in], `o` [d, d] (paths `{path}.q`, ...).
@@ -20,6 +21,7 @@ pub struct MultiHeadAttention {
     o: Linear,
     heads: usize,
     head_dim: usize,
+    ops: Ops,
 }
 
 impl MultiHeadAttention {
@@ -31,11 +33,28 @@ impl MultiHeadAttention {
             o: Linear::new(d, d, vb.pp("o"))?,
             heads,
             head_dim: d / heads,
+            ops: Ops::default(),
         })
+    }
+
+    /// The same attention with the projections and the softmax on `ops`.
+    pub fn with_ops(self, ops: Ops) -> Self {
+        Self {
+            q: self.q.with_ops(ops),
+            k: self.k.with_ops(ops),
+            v: self.v.with_ops(ops),
+            o: self.o.with_ops(ops),
+            ops,
+            ..self
+        }
     }
 
     pub fn heads(&self) -> usize {
         self.heads
+    }
+
+    pub(crate) fn ops(&self) -> Ops {
+        self.ops
     }
 
     /// Queries already scaled by 1/sqrt(head_dim): [.., q_in] -> [.., d]
@@ -79,7 +98,7 @@ impl MultiHeadAttention {
         let k = heads(self.keys(xkv)?)?;
         let v = heads(self.values(xkv)?)?;
         let scores = q.matmul(&k.t()?)?.broadcast_add(bias)?; // [B, H, Nq, Nk]
-        let p = candle_nn::ops::softmax(&scores, D::Minus1)?;
+        let p = softmax(&scores, self.ops)?;
         let y = p.matmul(&v)?.transpose(1, 2)?.reshape((b, nq, ()))?; // [B, Nq, d]
         self.output(&y)
     }

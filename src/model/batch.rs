@@ -2,22 +2,22 @@
 //! the dense path and the gather indices of the compact path (DESIGN.md section 5). Masks are
 //! built per batch, never stored (5.8 M entries per mesh per mask).
 
+use super::fused::Gather;
 use super::layers::NEG_INF;
 use crate::bundle::Bundle;
 use candle_core::{Device, Error, Result, Tensor};
+use std::sync::Arc;
 
-/// A batch of B bundles, all padded to the same N.
+/// A batch of B bundles, all padded to the same N: the features on the device, the graph on
+/// the host (checked once here; the attention structure of either path is built from it).
 pub struct Batch {
     /// features: [B, N, 12 + E]
     pub features: Tensor,
-    /// neighbors: [B, N, K] i64, -1 padded
-    pub neighbors: Tensor,
-    /// cluster: [B, N] i64, -1 for padding
-    pub cluster: Tensor,
     /// valid: [B, N] f32, 1 for real faces
     pub valid: Tensor,
     pub num_faces: Vec<usize>,
     pub num_clusters: Vec<usize>,
+    pub(crate) structure: Structure,
 }
 
 fn msg<T>(m: String) -> Result<T> {
@@ -62,20 +62,18 @@ impl Batch {
             cl.extend_from_slice(&x.cluster);
             va.extend(x.valid.iter().map(|&v| (v != 0) as u8 as f32));
         }
-        let batch = Self {
-            features: Tensor::from_vec(feats, (b, n, d), device)?,
-            neighbors: Tensor::from_vec(nb, (b, n, k), device)?,
-            cluster: Tensor::from_vec(cl, (b, n), device)?,
-            valid: Tensor::from_vec(va, (b, n), device)?,
-            num_faces: bundles.iter().map(|x| x.meta.num_faces).collect(),
-            num_clusters: bundles.iter().map(|x| x.meta.num_clusters).collect(),
-        };
         // Check the structure now, so that a bad bundle is refused here with its name.
-        Structure::from_batch(&batch).map_err(|e| {
+        let structure = Structure::new(b, n, k, &va, nb, cl).map_err(|e| {
             let names: Vec<&str> = bundles.iter().map(|x| x.meta.source.as_str()).collect();
             Error::Msg(format!("{}: {e}", names.join(", ")))
         })?;
-        Ok(batch)
+        Ok(Self {
+            features: Tensor::from_vec(feats, (b, n, d), device)?,
+            valid: Tensor::from_vec(va, (b, n), device)?,
+            num_faces: bundles.iter().map(|x| x.meta.num_faces).collect(),
+            num_clusters: bundles.iter().map(|x| x.meta.num_clusters).collect(),
+            structure,
+        })
     }
 
     pub fn size(&self) -> usize {
@@ -83,8 +81,8 @@ impl Batch {
     }
 }
 
-/// Host copy of a batch's graph, checked: real faces are a prefix of each mesh, neighbours are
-/// -1 or real faces, cluster ids of real faces are >= 0.
+/// The graph of a batch on the host, checked: real faces are a prefix of each mesh, neighbours
+/// are -1 or real faces, cluster ids of real faces are >= 0.
 pub(crate) struct Structure {
     pub b: usize,
     pub n: usize,
@@ -100,13 +98,19 @@ pub(crate) struct Structure {
 }
 
 impl Structure {
-    pub fn from_batch(batch: &Batch) -> Result<Self> {
-        let (b, n, k) = batch.neighbors.dims3()?;
-        let valid: Vec<f32> = batch.valid.flatten_all()?.to_vec1()?;
-        let neighbors: Vec<i64> = batch.neighbors.flatten_all()?.to_vec1()?;
-        let cluster: Vec<i64> = batch.cluster.flatten_all()?.to_vec1()?;
-        if valid.len() != b * n || cluster.len() != b * n {
-            return msg(format!("valid/cluster tables are not [{b}, {n}]"));
+    /// valid: [B * N] (> 0.5 for real faces), neighbors: [B * N * K], cluster: [B * N]
+    fn new(
+        b: usize,
+        n: usize,
+        k: usize,
+        valid: &[f32],
+        neighbors: Vec<i64>,
+        cluster: Vec<i64>,
+    ) -> Result<Self> {
+        if valid.len() != b * n || cluster.len() != b * n || neighbors.len() != b * n * k {
+            return msg(format!(
+                "valid/cluster/neighbor tables are not [{b}, {n}(, {k})]"
+            ));
         }
         let mut faces = Vec::with_capacity(b);
         let mut clusters = Vec::with_capacity(b);
@@ -246,11 +250,15 @@ pub(crate) struct CompactIndex {
     pub sa_t_index: Vec<Tensor>,
     /// 0 or NEG_INF per key slot: [B * F, 1, K + 1]
     pub sa_t_bias: Tensor,
+    /// The same keys and biases on the host, row by row (the fused kernel's form).
+    pub sa_t_gather: Gather,
     /// CT keys of each cluster token (its faces; S = the batch's largest cluster):
     /// [B * M * S] u32 into [B * F]
     pub ct_index: Tensor,
     /// 0 or NEG_INF per slot: [B * M, 1, S]
     pub ct_bias: Tensor,
+    /// The same on the host (the fused kernel's form).
+    pub ct_gather: Gather,
     /// Cluster token of each face: [B * F] u32 into [B * M]
     pub face_cluster: Tensor,
     /// Embedding row of each cluster token: [B, M] u32
@@ -317,21 +325,34 @@ impl CompactIndex {
                 sa_p_bias[tok] = (faces.len() as f32).ln();
             }
         }
-        let u = |v: Vec<u32>| {
-            let len = v.len();
-            Tensor::from_vec(v, len, device)
-        };
+        let u = |v: &[u32]| Tensor::new(v, device);
+        let mut sa_t_rows = vec![0u32; b * f * lt];
+        for (slot, keys) in sa_t_index.chunks(b * f).enumerate() {
+            for (row, &j) in keys.iter().enumerate() {
+                sa_t_rows[row * lt + slot] = j;
+            }
+        }
         Ok(Self {
             faces: f,
             face_valid: Tensor::from_vec(face_valid, (b, f, 1), device)?,
             sa_t_index: sa_t_index
                 .chunks(b * f)
-                .map(|c| Tensor::new(c, device))
+                .map(u)
                 .collect::<Result<Vec<_>>>()?,
-            sa_t_bias: Tensor::from_vec(sa_t_bias, (b * f, 1, lt), device)?,
-            ct_index: u(ct_index)?,
-            ct_bias: Tensor::from_vec(ct_bias, (b * mc, 1, sz), device)?,
-            face_cluster: u(face_cluster)?,
+            sa_t_bias: Tensor::new(sa_t_bias.as_slice(), device)?.reshape((b * f, 1, lt))?,
+            sa_t_gather: Gather {
+                slots: lt,
+                index: Arc::new(sa_t_rows),
+                bias: Arc::new(sa_t_bias),
+            },
+            ct_index: u(&ct_index)?,
+            ct_bias: Tensor::new(ct_bias.as_slice(), device)?.reshape((b * mc, 1, sz))?,
+            ct_gather: Gather {
+                slots: sz,
+                index: Arc::new(ct_index),
+                bias: Arc::new(ct_bias),
+            },
+            face_cluster: u(&face_cluster)?,
             cluster_ids: Tensor::from_vec(cluster_ids, (b, mc), device)?,
             sa_p_bias: Tensor::from_vec(sa_p_bias, (b, 1, 1, mc), device)?,
         })

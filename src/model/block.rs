@@ -8,13 +8,15 @@
 //! SA_p: P2 = MHA(LN(P1), mask valid keys) + P1
 //! R:    E' = ReLU(FF_rt(LN(E2))) + E2;   P' = ReLU(FF_rp(LN(P2))) + P2
 //! ```
-//! Dropout follows every FF and every attention output while training.
+//! Dropout follows every FF and every attention output while training: every forward below
+//! takes `rng`, the dropout streams of the pass, None in eval mode.
 
 use super::attention::MultiHeadAttention;
 use super::batch::{CompactIndex, DenseMasks};
 use super::compact;
 use super::config::Config;
-use super::layers::{Dropout, LayerNorm, Linear};
+use super::fused::Ops;
+use super::layers::{Dropout, DropoutRng, LayerNorm, Linear};
 use candle_core::{Module, Result, Tensor};
 use candle_nn::VarBuilder;
 
@@ -51,41 +53,53 @@ struct ClusterStream {
 }
 
 impl ClusterStream {
-    fn new(cfg: &Config, vb: &VarBuilder) -> Result<Self> {
+    fn new(cfg: &Config, ops: Ops, vb: &VarBuilder) -> Result<Self> {
         let (dt, dp, h) = (cfg.d_t, cfg.d_p, cfg.heads);
+        let norm = |path: &str| {
+            Ok::<_, candle_core::Error>(LayerNorm::new(dp, vb.pp(path).pp("norm"))?.with_ops(ops))
+        };
         Ok(Self {
-            ct_norm: LayerNorm::new(dp, vb.pp("ct").pp("norm"))?,
-            ct: MultiHeadAttention::new(dp, dt, dp, h, vb.pp("ct"))?,
-            sa_p_norm: LayerNorm::new(dp, vb.pp("sa_p").pp("norm"))?,
-            sa_p: MultiHeadAttention::new(dp, dp, dp, h, vb.pp("sa_p"))?,
-            r_p_norm: LayerNorm::new(dp, vb.pp("r_p").pp("norm"))?,
-            r_p_ff: Linear::new(dp, dp, vb.pp("r_p").pp("ff"))?,
+            ct_norm: norm("ct")?,
+            ct: MultiHeadAttention::new(dp, dt, dp, h, vb.pp("ct"))?.with_ops(ops),
+            sa_p_norm: norm("sa_p")?,
+            sa_p: MultiHeadAttention::new(dp, dp, dp, h, vb.pp("sa_p"))?.with_ops(ops),
+            r_p_norm: norm("r_p")?,
+            r_p_ff: Linear::new(dp, dp, vb.pp("r_p").pp("ff"))?.with_ops(ops),
         })
     }
 }
 
 impl MeTLayer {
     /// `last`: the last layer of the model, built without a cluster stream.
-    pub fn new(cfg: &Config, last: bool, dropout: Dropout, vb: VarBuilder) -> Result<Self> {
+    pub fn new(
+        cfg: &Config,
+        last: bool,
+        dropout: Dropout,
+        ops: Ops,
+        vb: VarBuilder,
+    ) -> Result<Self> {
         let (dt, dp, h) = (cfg.d_t, cfg.d_p, cfg.heads);
+        let norm = |path: &str| {
+            Ok::<_, candle_core::Error>(LayerNorm::new(dt, vb.pp(path).pp("norm"))?.with_ops(ops))
+        };
         Ok(Self {
-            tc_norm: LayerNorm::new(dt, vb.pp("tc").pp("norm"))?,
-            tc_ff: Linear::new(dp, dt, vb.pp("tc").pp("ff"))?,
-            sa_t_norm: LayerNorm::new(dt, vb.pp("sa_t").pp("norm"))?,
-            sa_t: MultiHeadAttention::new(dt, dt, dt, h, vb.pp("sa_t"))?,
-            r_t_norm: LayerNorm::new(dt, vb.pp("r_t").pp("norm"))?,
-            r_t_ff: Linear::new(dt, dt, vb.pp("r_t").pp("ff"))?,
+            tc_norm: norm("tc")?,
+            tc_ff: Linear::new(dp, dt, vb.pp("tc").pp("ff"))?.with_ops(ops),
+            sa_t_norm: norm("sa_t")?,
+            sa_t: MultiHeadAttention::new(dt, dt, dt, h, vb.pp("sa_t"))?.with_ops(ops),
+            r_t_norm: norm("r_t")?,
+            r_t_ff: Linear::new(dt, dt, vb.pp("r_t").pp("ff"))?.with_ops(ops),
             cluster: if last {
                 None
             } else {
-                Some(ClusterStream::new(cfg, &vb)?)
+                Some(ClusterStream::new(cfg, ops, &vb)?)
             },
             dropout,
         })
     }
 
-    fn drop(&self, x: &Tensor, train: bool) -> Result<Tensor> {
-        self.dropout.forward(x, train)
+    fn drop(&self, x: &Tensor, rng: Option<&DropoutRng>) -> Result<Tensor> {
+        self.dropout.forward(x, rng)
     }
 
     /// ReLU(FF(LN(x))) + x with dropout: R of either stream.
@@ -94,9 +108,9 @@ impl MeTLayer {
         norm: &LayerNorm,
         ff: &Linear,
         x: &Tensor,
-        train: bool,
+        rng: Option<&DropoutRng>,
     ) -> Result<Tensor> {
-        self.drop(&ff.forward(&norm.forward(x)?)?.relu()?, train)? + x
+        self.drop(&ff.forward_relu(&norm.forward(x)?)?, rng)? + x
     }
 
     /// Dense reference. e: [B, N, d_t], p: [B, N, d_p] -> (E', P'), P' None in the last layer.
@@ -105,26 +119,26 @@ impl MeTLayer {
         e: &Tensor,
         p: &Tensor,
         masks: &DenseMasks,
-        train: bool,
+        rng: Option<&DropoutRng>,
     ) -> Result<(Tensor, Option<Tensor>)> {
         let cbar_p = masks.cluster_mean.matmul(p)?;
-        let tc = self.drop(&self.tc_ff.forward(&cbar_p)?.relu()?, train)?;
+        let tc = self.drop(&self.tc_ff.forward_relu(&cbar_p)?, rng)?;
         let e1 = (self.tc_norm.forward(e)? + tc)?;
 
         let x = self.sa_t_norm.forward(&e1)?;
-        let e2 = (self.drop(&self.sa_t.dense(&x, &x, &masks.sa_t)?, train)? + &e1)?;
-        let e_out = self.residual_ff(&self.r_t_norm, &self.r_t_ff, &e2, train)?;
+        let e2 = (self.drop(&self.sa_t.dense(&x, &x, &masks.sa_t)?, rng)? + &e1)?;
+        let e_out = self.residual_ff(&self.r_t_norm, &self.r_t_ff, &e2, rng)?;
 
         let Some(c) = &self.cluster else {
             return Ok((e_out, None));
         };
         let ct = c.ct.dense(&c.ct_norm.forward(p)?, e, &masks.ct)?;
-        let p1 = (self.drop(&ct, train)? + p)?;
+        let p1 = (self.drop(&ct, rng)? + p)?;
 
         let x = c.sa_p_norm.forward(&p1)?;
-        let p2 = (self.drop(&c.sa_p.dense(&x, &x, &masks.sa_p)?, train)? + &p1)?;
+        let p2 = (self.drop(&c.sa_p.dense(&x, &x, &masks.sa_p)?, rng)? + &p1)?;
 
-        let p_out = self.residual_ff(&c.r_p_norm, &c.r_p_ff, &p2, train)?;
+        let p_out = self.residual_ff(&c.r_p_norm, &c.r_p_ff, &p2, rng)?;
         Ok((e_out, Some(p_out)))
     }
 
@@ -135,26 +149,26 @@ impl MeTLayer {
         e: &Tensor,
         p: &Tensor,
         idx: &CompactIndex,
-        train: bool,
+        rng: Option<&DropoutRng>,
     ) -> Result<(Tensor, Option<Tensor>)> {
-        let tc = self.drop(&self.tc_ff.forward(p)?.relu()?, train)?; // [B, M, d_t]
+        let tc = self.drop(&self.tc_ff.forward_relu(p)?, rng)?; // [B, M, d_t]
         let e1 = (self.tc_norm.forward(e)? + compact::gather_to_faces(&tc, idx)?)?;
 
         let x = self.sa_t_norm.forward(&e1)?;
         let sa_t = compact::face_attention(&self.sa_t, &x, idx)?;
-        let e2 = (self.drop(&sa_t, train)? + &e1)?;
-        let e_out = self.residual_ff(&self.r_t_norm, &self.r_t_ff, &e2, train)?;
+        let e2 = (self.drop(&sa_t, rng)? + &e1)?;
+        let e_out = self.residual_ff(&self.r_t_norm, &self.r_t_ff, &e2, rng)?;
 
         let Some(c) = &self.cluster else {
             return Ok((e_out, None));
         };
         let ct = compact::cluster_attention(&c.ct, &c.ct_norm.forward(p)?, e, idx)?;
-        let p1 = (self.drop(&ct, train)? + p)?;
+        let p1 = (self.drop(&ct, rng)? + p)?;
 
         let x = c.sa_p_norm.forward(&p1)?;
-        let p2 = (self.drop(&c.sa_p.dense(&x, &x, &idx.sa_p_bias)?, train)? + &p1)?;
+        let p2 = (self.drop(&c.sa_p.dense(&x, &x, &idx.sa_p_bias)?, rng)? + &p1)?;
 
-        let p_out = self.residual_ff(&c.r_p_norm, &c.r_p_ff, &p2, train)?;
+        let p_out = self.residual_ff(&c.r_p_norm, &c.r_p_ff, &p2, rng)?;
         Ok((e_out, Some(p_out)))
     }
 
@@ -166,7 +180,7 @@ impl MeTLayer {
         masks: &DenseMasks,
     ) -> Result<Tensor> {
         let cbar_p = masks.cluster_mean.matmul(p)?;
-        let e1 = (self.tc_norm.forward(e)? + self.tc_ff.forward(&cbar_p)?.relu()?)?;
+        let e1 = (self.tc_norm.forward(e)? + self.tc_ff.forward_relu(&cbar_p)?)?;
         let x = self.sa_t_norm.forward(&e1)?;
         self.sa_t.dense(&x, &x, &masks.sa_t)
     }
@@ -178,7 +192,7 @@ impl MeTLayer {
         p: &Tensor,
         idx: &CompactIndex,
     ) -> Result<Tensor> {
-        let tc = self.tc_ff.forward(p)?.relu()?;
+        let tc = self.tc_ff.forward_relu(p)?;
         let e1 = (self.tc_norm.forward(e)? + compact::gather_to_faces(&tc, idx)?)?;
         compact::face_attention(&self.sa_t, &self.sa_t_norm.forward(&e1)?, idx)
     }

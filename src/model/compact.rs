@@ -13,6 +13,8 @@
 //!   - Cbar P (cluster mean) is a gather of each face's cluster token, and TC's FF runs on the
 //!     M tokens before the gather.
 //! * Padding faces cost nothing beyond the padding to the batch's largest real face count F.
+//! * On f32 CPU tensors, SA_t's and CT's gathers, scores, softmax and weighted sums run as one
+//!   fused kernel (fused.rs `gathered_attention`); the composed ops below are the reference.
 //!
 //! Training with dropout is where the paths differ (both are valid dropout regularisers, not
 //! the same random function): on the dense path dropout masks each of the N face copies of the
@@ -23,6 +25,7 @@
 
 use super::attention::MultiHeadAttention;
 use super::batch::CompactIndex;
+use super::fused;
 use super::layers::split_heads;
 use candle_core::{Result, Tensor, D};
 
@@ -43,6 +46,11 @@ pub(crate) fn face_attention(
     let q = split_heads(&mha.queries(&x)?, h)?; // [R, H, dh]
     let k = mha.keys(&x)?;
     let v = mha.values(&x)?;
+    if mha.ops().fused(&[&q, &k, &v]) {
+        let (k, v) = (split_heads(&k, h)?, split_heads(&v, h)?);
+        let y = fused::gathered_attention(&q, &k, &v, &idx.sa_t_gather)?; // [R, H, dh]
+        return mha.output(&y.reshape((b * f, d))?)?.reshape((b, f, d));
+    }
     let scores = idx
         .sa_t_index
         .iter()
@@ -99,16 +107,13 @@ pub(crate) fn cluster_attention(
         .sum_keepdim(D::Minus1)? // [H, BM, 1]
         .transpose(0, 1)?; // [BM, H, 1]
     let s = idx.ct_bias.dim(2)?;
-    let eg = e
-        .reshape((b * f, dt))?
-        .index_select(&idx.ct_index, 0)?
-        .reshape((bm, s, dt))?; // faces of each cluster
-    let scores = qk
-        .matmul(&eg.t()?)?
-        .broadcast_add(&qb)?
-        .broadcast_add(&idx.ct_bias)?; // [BM, H, S]
-    let a = candle_nn::ops::softmax(&scores, D::Minus1)?;
-    let u = a.matmul(&eg)?.transpose(0, 1)?.contiguous()?; // [H, BM, d_t]
+    let u = if mha.ops().fused(&[&qk, e]) {
+        let e = e.reshape((b * f, dt))?;
+        let u = fused::gathered_attention_shared(&qk, &e, &qb, &idx.ct_gather)?; // [BM, H, d_t]
+        u.transpose(0, 1)?.contiguous()? // [H, BM, d_t]
+    } else {
+        cluster_weighted_faces(&qk, &qb, e, idx, s)?
+    };
     let (wv, bv) = (mha.value_proj().weight(), mha.value_proj().bias());
     let y = u
         .matmul(&wv.reshape((h, dh, dt))?.transpose(1, 2)?)? // [H, BM, dh]
@@ -116,6 +121,29 @@ pub(crate) fn cluster_attention(
         .reshape((bm, dp))?
         .broadcast_add(bv)?;
     mha.output(&y)?.reshape((b, m, dp))
+}
+
+/// The composed form of CT's attention weights applied to the faces of each cluster:
+/// qk: [BM, H, d_t], qb: [BM, H, 1], e: [B, F, d_t] -> [H, BM, d_t]
+fn cluster_weighted_faces(
+    qk: &Tensor,
+    qb: &Tensor,
+    e: &Tensor,
+    idx: &CompactIndex,
+    s: usize,
+) -> Result<Tensor> {
+    let (bm, _, dt) = qk.dims3()?;
+    let (b, f, _) = e.dims3()?;
+    let eg = e
+        .reshape((b * f, dt))?
+        .index_select(&idx.ct_index, 0)?
+        .reshape((bm, s, dt))?; // faces of each cluster
+    let scores = qk
+        .matmul(&eg.t()?)?
+        .broadcast_add(qb)?
+        .broadcast_add(&idx.ct_bias)?; // [BM, H, S]
+    let a = candle_nn::ops::softmax(&scores, D::Minus1)?;
+    a.matmul(&eg)?.transpose(0, 1)?.contiguous() // [H, BM, d_t]
 }
 /// Cbar P as a gather: the cluster token of every face. x: [B, M, d] -> [B, F, d]
 pub(crate) fn gather_to_faces(x: &Tensor, idx: &CompactIndex) -> Result<Tensor> {

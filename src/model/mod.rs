@@ -27,6 +27,7 @@ mod batch;
 mod block;
 mod compact;
 mod config;
+pub mod fused;
 mod init;
 mod layers;
 
@@ -34,16 +35,14 @@ pub use attention::MultiHeadAttention;
 pub use batch::Batch;
 pub use block::MeTLayer;
 pub use config::{Attention, Config, Preset};
+pub use fused::Ops;
 pub use init::seeded_init;
-pub use layers::{Dropout, LayerNorm, Linear, NEG_INF};
+pub use layers::{Dropout, DropoutRng, LayerNorm, Linear, NEG_INF};
 
 use batch::{CompactIndex, DenseMasks, Structure};
 use candle_core::{DType, Device, Error, Module, Result, Tensor};
 use candle_nn::{Embedding, VarBuilder, VarMap};
-use layers::dropout_rng;
-use rand::SeedableRng;
-use rand_chacha::ChaCha8Rng;
-use std::sync::{Arc, Mutex};
+use std::sync::Mutex;
 
 /// The model. Build with [`MeT::new`]; weights live under the checkpoint keys of DESIGN.md.
 pub struct MeT {
@@ -58,31 +57,37 @@ pub struct MeT {
     /// d_t -> num_classes
     head1: Linear,
     dropout: Dropout,
-    rng: Arc<Mutex<ChaCha8Rng>>,
+    /// The stream of `forward(.., train = true)` (see [`MeT::set_dropout_seed`]).
+    rng: Mutex<DropoutRng>,
 }
 
 impl MeT {
     /// Refuses a config that fails [`Config::check`].
     pub fn new(cfg: &Config, vb: VarBuilder) -> Result<Self> {
+        Self::with_ops(cfg, vb, Ops::default())
+    }
+
+    /// [`MeT::new`] with the fused kernels or the composed ops ([`Ops`]; the fused kernels
+    /// only run on f32 CPU tensors in any case).
+    pub fn with_ops(cfg: &Config, vb: VarBuilder, ops: Ops) -> Result<Self> {
         cfg.check()
             .map_err(|e| candle_core::Error::Msg(e.to_string()))?;
-        let rng = dropout_rng(0);
-        let dropout = Dropout::new(cfg.dropout, rng.clone());
+        let dropout = Dropout::new(cfg.dropout);
         let layers = (0..cfg.layers)
             .map(|i| {
                 let last = i + 1 == cfg.layers;
-                MeTLayer::new(cfg, last, dropout.clone(), vb.pp("layers").pp(i))
+                MeTLayer::new(cfg, last, dropout, ops, vb.pp("layers").pp(i))
             })
             .collect::<Result<Vec<_>>>()?;
         Ok(Self {
             cfg: cfg.clone(),
-            embed: Linear::new(cfg.in_dim, cfg.d_t, vb.pp("embed"))?,
+            embed: Linear::new(cfg.in_dim, cfg.d_t, vb.pp("embed"))?.with_ops(ops),
             cluster_embed: candle_nn::embedding(cfg.max_clusters, cfg.d_p, vb.pp("cluster_embed"))?,
             layers,
-            head0: Linear::new(cfg.d_t, cfg.d_t, vb.pp("head.0"))?,
-            head1: Linear::new(cfg.d_t, cfg.num_classes, vb.pp("head.1"))?,
+            head0: Linear::new(cfg.d_t, cfg.d_t, vb.pp("head.0"))?.with_ops(ops),
+            head1: Linear::new(cfg.d_t, cfg.num_classes, vb.pp("head.1"))?.with_ops(ops),
             dropout,
-            rng,
+            rng: Mutex::new(DropoutRng::single(0)),
         })
     }
 
@@ -90,14 +95,18 @@ impl MeT {
         &self.cfg
     }
 
-    /// Restart the dropout masks from `seed` (training runs are reproducible from it).
+    /// Restart the masks of `forward(.., train = true)` from `seed`: one stream shared by every
+    /// call, so the masks depend on the order of the calls ([`MeT::forward_with`] takes
+    /// per-mesh streams instead).
     pub fn set_dropout_seed(&self, seed: u64) -> Result<()> {
-        let mut rng = self
-            .rng
-            .lock()
-            .map_err(|_| Error::Msg("dropout RNG poisoned by a panicked thread".into()))?;
-        *rng = ChaCha8Rng::seed_from_u64(seed);
+        *self.lock_rng()? = DropoutRng::single(seed);
         Ok(())
+    }
+
+    fn lock_rng(&self) -> Result<std::sync::MutexGuard<'_, DropoutRng>> {
+        self.rng
+            .lock()
+            .map_err(|_| Error::Msg("dropout RNG poisoned by a panicked thread".into()))
     }
 
     /// Refuse a batch the model cannot read (feature width, too many clusters).
@@ -119,39 +128,58 @@ impl MeT {
         Ok(())
     }
 
-    /// logits: [B, N, num_classes] (0 on padding rows). `train` enables dropout.
+    /// logits: [B, N, num_classes] (0 on padding rows). `train` enables dropout, drawn from
+    /// the model's own stream (see [`MeT::set_dropout_seed`]).
     pub fn forward(&self, batch: &Batch, attention: Attention, train: bool) -> Result<Tensor> {
-        let s = Structure::from_batch(batch)?;
-        self.check(batch, &s)?;
+        if !train {
+            return self.forward_with(batch, attention, None);
+        }
+        let rng = self.lock_rng()?;
+        self.forward_with(batch, attention, Some(&rng))
+    }
+
+    /// logits: [B, N, num_classes] (0 on padding rows), with dropout drawn from `rng` (None:
+    /// eval mode). With [`DropoutRng::per_mesh`] a mesh's logits do not depend on the other
+    /// meshes of the batch nor on other forward passes.
+    pub fn forward_with(
+        &self,
+        batch: &Batch,
+        attention: Attention,
+        rng: Option<&DropoutRng>,
+    ) -> Result<Tensor> {
+        let s = &batch.structure;
+        self.check(batch, s)?;
         let device = batch.features.device();
         match attention {
-            Attention::Dense => self.forward_dense(batch, &DenseMasks::new(&s, device)?, train),
+            Attention::Dense => self.forward_dense(batch, &DenseMasks::new(s, device)?, rng),
             Attention::Compact => {
-                self.forward_compact(batch, &CompactIndex::new(&s, device)?, s.n, train)
+                self.forward_compact(batch, &CompactIndex::new(s, device)?, s.n, rng)
             }
         }
     }
 
     /// E = Dropout(ReLU(FF_t(t))). features: [B, R, in_dim] -> [B, R, d_t]
-    fn embed(&self, features: &Tensor, train: bool) -> Result<Tensor> {
+    fn embed(&self, features: &Tensor, rng: Option<&DropoutRng>) -> Result<Tensor> {
         let x = features.to_dtype(DType::F32)?;
-        self.dropout
-            .forward(&self.embed.forward(&x)?.relu()?, train)
+        self.dropout.forward(&self.embed.forward_relu(&x)?, rng)
     }
 
     /// x: [B, R, d_t] -> [B, R, num_classes]
-    fn head(&self, x: &Tensor, train: bool) -> Result<Tensor> {
-        let h = self
-            .dropout
-            .forward(&self.head0.forward(x)?.relu()?, train)?;
+    fn head(&self, x: &Tensor, rng: Option<&DropoutRng>) -> Result<Tensor> {
+        let h = self.dropout.forward(&self.head0.forward_relu(x)?, rng)?;
         self.head1.forward(&h)
     }
 
-    fn forward_dense(&self, batch: &Batch, masks: &DenseMasks, train: bool) -> Result<Tensor> {
-        let mut e = self.embed(&batch.features, train)?;
+    fn forward_dense(
+        &self,
+        batch: &Batch,
+        masks: &DenseMasks,
+        rng: Option<&DropoutRng>,
+    ) -> Result<Tensor> {
+        let mut e = self.embed(&batch.features, rng)?;
         let mut p = self.cluster_embed.forward(&masks.cluster_ids)?;
         for layer in &self.layers {
-            let (e_next, p_next) = layer.forward_dense(&e, &p, masks, train)?;
+            let (e_next, p_next) = layer.forward_dense(&e, &p, masks, rng)?;
             e = e_next;
             // P' is None after the last layer, whose cluster stream does not exist.
             if let Some(p_next) = p_next {
@@ -159,7 +187,7 @@ impl MeT {
             }
         }
         let valid = batch.valid.to_dtype(DType::F32)?.unsqueeze(2)?;
-        self.head(&e, train)?.broadcast_mul(&valid)
+        self.head(&e, rng)?.broadcast_mul(&valid)
     }
 
     fn forward_compact(
@@ -167,20 +195,20 @@ impl MeT {
         batch: &Batch,
         idx: &CompactIndex,
         n: usize,
-        train: bool,
+        rng: Option<&DropoutRng>,
     ) -> Result<Tensor> {
         let f = idx.faces;
-        let mut e = self.embed(&batch.features.narrow(1, 0, f)?, train)?;
+        let mut e = self.embed(&batch.features.narrow(1, 0, f)?, rng)?;
         let mut p = self.cluster_embed.forward(&idx.cluster_ids)?;
         for layer in &self.layers {
-            let (e_next, p_next) = layer.forward_compact(&e, &p, idx, train)?;
+            let (e_next, p_next) = layer.forward_compact(&e, &p, idx, rng)?;
             e = e_next;
             // P' is None after the last layer, whose cluster stream does not exist.
             if let Some(p_next) = p_next {
                 p = p_next;
             }
         }
-        let logits = self.head(&e, train)?.broadcast_mul(&idx.face_valid)?; // [B, F, C]
+        let logits = self.head(&e, rng)?.broadcast_mul(&idx.face_valid)?; // [B, F, C]
         if f == n {
             return Ok(logits);
         }
@@ -193,22 +221,22 @@ impl MeT {
     /// padding faces are 0 on the compact path). For tests and inspection of the masks: it
     /// depends only on the features of a face and of its neighbours.
     pub fn first_sa_t(&self, batch: &Batch, attention: Attention) -> Result<Tensor> {
-        let s = Structure::from_batch(batch)?;
-        self.check(batch, &s)?;
+        let s = &batch.structure;
+        self.check(batch, s)?;
         let Some(layer) = self.layers.first() else {
             return Err(Error::Msg("the model has no layers".into()));
         };
         let device = batch.features.device();
         match attention {
             Attention::Dense => {
-                let masks = DenseMasks::new(&s, device)?;
-                let e = self.embed(&batch.features, false)?;
+                let masks = DenseMasks::new(s, device)?;
+                let e = self.embed(&batch.features, None)?;
                 let p = self.cluster_embed.forward(&masks.cluster_ids)?;
                 layer.first_sa_t_dense(&e, &p, &masks)
             }
             Attention::Compact => {
-                let idx = CompactIndex::new(&s, device)?;
-                let e = self.embed(&batch.features.narrow(1, 0, idx.faces)?, false)?;
+                let idx = CompactIndex::new(s, device)?;
+                let e = self.embed(&batch.features.narrow(1, 0, idx.faces)?, None)?;
                 let p = self.cluster_embed.forward(&idx.cluster_ids)?;
                 let y = layer.first_sa_t_compact(&e, &p, &idx)?;
                 let (b, f, d) = y.dims3()?;

@@ -7,25 +7,29 @@
 
 pub mod optim;
 mod state;
+pub mod step;
 
 pub use state::{EpochMetrics, TrainState};
 
-use crate::augment::{augment, AugmentSettings, Rotation};
+use crate::augment::{AugmentSettings, Rotation};
 use crate::bundle::Bundle;
-use crate::checkpoint::{self, DeviceArg, ModelInfo};
+use crate::checkpoint::{self, ModelInfo};
 use crate::data::{self, PreparedData, Sample};
+use crate::device::DeviceArg;
 use crate::error::{Error, Result};
 use crate::metrics::{MeshPrediction, Metrics};
-use crate::model::{Attention, Batch, Config, MeT, Preset};
-use candle_core::{DType, Device, Tensor};
+use crate::model::{Attention, Config, MeT, Preset};
+use crate::parallel::Workers;
+use candle_core::{DType, Device};
 use candle_nn::{VarBuilder, VarMap};
-use optim::{AdamW, AdamWParams, GradAccumulator, Schedule};
+use optim::{AdamW, AdamWParams, Schedule};
 use rand::seq::SliceRandom;
 use rand::SeedableRng;
 use state::{read_history, read_json, write_history};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
+use step::{Step, StepOutput};
 
 pub const STATE_FILE: &str = "state.json";
 pub const OPTIMIZER_FILE: &str = "optimizer.safetensors";
@@ -53,10 +57,15 @@ pub struct TrainArgs {
     /// Meshes per optimiser step [default: 12; with --resume: the run's].
     #[arg(long)]
     pub batch_size: Option<usize>,
-    /// Meshes per forward pass; gradients accumulate over the micro-batches of a batch
-    /// [default: min(2, --batch-size); with --resume: the run's].
+    /// Meshes per forward pass; gradients accumulate over the micro-batches of a batch, which
+    /// run in parallel (see --jobs) [default: 1; with --resume: the run's].
     #[arg(long)]
     pub micro_batch: Option<usize>,
+    /// Micro-batches run at once, each on one core [default: every core]. Results do not
+    /// depend on it: every mesh's random draws follow from --seed, and gradients are summed
+    /// in batch order.
+    #[arg(short, long)]
+    pub jobs: Option<usize>,
     /// AdamW (base) learning rate [default: 5e-5; with --resume: the run's].
     #[arg(long)]
     pub lr: Option<f64>,
@@ -123,8 +132,46 @@ impl TrainArgs {
     }
 }
 
-const DEFAULT_MICRO_BATCH: usize = 2;
+const DEFAULT_MICRO_BATCH: usize = 1;
 const DEFAULT_BATCH_SIZE: usize = 12;
+
+/// Run `met train`.
+pub fn run(args: &TrainArgs) -> Result<()> {
+    let Some(mut run) = Run::set_up(args)? else {
+        return Ok(());
+    };
+    let last_epoch = args.stop_at.map_or(args.epochs, |s| s.min(args.epochs));
+    for epoch in run.start_epoch + 1..=last_epoch {
+        run.epoch(epoch)?;
+    }
+    Ok(())
+}
+
+/// Check the flags that need no file.
+fn check_args(args: &TrainArgs) -> Result<()> {
+    if args.epochs == 0 {
+        return Err(Error::invalid("--epochs must be at least 1"));
+    }
+    if let Some(lr) = args.lr.filter(|lr| !(lr.is_finite() && *lr > 0.0)) {
+        return Err(Error::invalid(format!(
+            "--lr must be a positive number, got {lr}"
+        )));
+    }
+    if let Some(wd) = args
+        .weight_decay
+        .filter(|wd| !(wd.is_finite() && *wd >= 0.0))
+    {
+        return Err(Error::invalid(format!(
+            "--weight-decay must be a non-negative number, got {wd}"
+        )));
+    }
+    if args.resume && (args.preset.is_some() || args.config.is_some()) {
+        return Err(Error::invalid(
+            "--resume continues with the run's own model config; drop --preset/--config",
+        ));
+    }
+    Ok(())
+}
 
 /// Batch sizes and optimiser settings: the flags, else (with --resume) the run's, else the
 /// defaults. Returns (batch size, micro-batch, AdamW parameters).
@@ -160,269 +207,213 @@ fn batching_and_optimiser(
     Ok((batch, micro, params))
 }
 
-/// Run `met train`.
-pub fn run(args: &TrainArgs) -> Result<()> {
-    if args.epochs == 0 {
-        return Err(Error::invalid("--epochs must be at least 1"));
-    }
-    if let Some(lr) = args.lr.filter(|lr| !(lr.is_finite() && *lr > 0.0)) {
-        return Err(Error::invalid(format!(
-            "--lr must be a positive number, got {lr}"
-        )));
-    }
-    if let Some(wd) = args
-        .weight_decay
-        .filter(|wd| !(wd.is_finite() && *wd >= 0.0))
-    {
-        return Err(Error::invalid(format!(
-            "--weight-decay must be a non-negative number, got {wd}"
-        )));
-    }
-    if args.resume && (args.preset.is_some() || args.config.is_some()) {
-        return Err(Error::invalid(
-            "--resume continues with the run's own model config; drop --preset/--config",
-        ));
-    }
-    let device = args.device.device()?;
-    let data = PreparedData::open(&args.data)?;
-    let samples = data.load_split(&args.split)?;
-    if !samples.iter().any(|s| has_labels(&s.bundle)) {
-        return Err(Error::input(
-            data.manifest_path(),
-            format!("split `{}` has no labelled faces to train on", args.split),
-        ));
-    }
-    let last_dir = args.out.join("last");
-    let best_dir = args.out.join("best");
-    checkpoint::recover(&last_dir)?;
-    checkpoint::recover(&best_dir)?;
+/// A training run, set up (fresh or resumed) and ready for its next epoch.
+struct Run<'a> {
+    args: &'a TrainArgs,
+    device: Device,
+    workers: Workers,
+    manifest_path: PathBuf,
+    samples: Vec<Sample>,
+    info: ModelInfo,
+    varmap: VarMap,
+    model: MeT,
+    /// Reads the variables' storage without recording a graph (validation).
+    eval_model: MeT,
+    opt: AdamW,
+    seed: u64,
+    batch_size: usize,
+    micro: usize,
+    /// The optimiser settings of the run (its base learning rate before the schedule).
+    params: AdamWParams,
+    train_idx: Vec<usize>,
+    val_idx: Vec<usize>,
+    /// Sources of the validation meshes.
+    validation: Vec<String>,
+    augment: Option<AugmentSettings>,
+    schedule: Schedule,
+    history: Vec<EpochMetrics>,
+    /// Best score so far (the one in `best/`).
+    best: Option<f64>,
+    start_epoch: usize,
+    last_dir: PathBuf,
+    best_dir: PathBuf,
+}
 
-    // Model config and the state to continue from.
-    let resumed: Option<TrainState> = if args.resume {
-        if !last_dir.join(checkpoint::CONFIG_FILE).exists() {
-            return Err(Error::input(&last_dir, "no checkpoint to resume from"));
-        }
-        Some(read_json(&last_dir.join(STATE_FILE))?)
-    } else {
-        if last_dir.exists() || best_dir.exists() {
-            return Err(Error::input(
-                &args.out,
-                "already holds a training run; pass --resume to continue it or choose another --out",
-            ));
-        }
-        None
-    };
-    let (batch_size, micro, params) = batching_and_optimiser(args, resumed.as_ref())?;
-    let info = match &resumed {
-        Some(_) => {
-            let mut info = checkpoint::read_info(&last_dir)?;
-            if let Some(a) = args.attention {
-                info.attention = a;
-            }
-            info
-        }
-        None => {
-            let first = &samples[0].bundle;
-            let cfg = model_config(args, first.feature_dim(), data.manifest.classes.len())?;
-            ModelInfo::new(
-                cfg,
-                data.manifest.settings,
-                data.manifest.classes.clone(),
-                args.attention.unwrap_or_default(),
-            )
-        }
-    };
-    info.check_classes(&data.manifest.classes, &data.manifest_path())?;
-    for s in &samples {
-        info.check_fits(&s.bundle, &s.path)?;
-    }
-
-    let varmap = VarMap::new();
-    let model = MeT::new(
-        &info.model,
-        VarBuilder::from_varmap(&varmap, DType::F32, &device),
-    )?;
-    let mut opt = AdamW::new(&varmap, params)?;
-    let seed = match &resumed {
-        Some(st) => {
-            let w = last_dir.join(checkpoint::WEIGHTS_FILE);
-            checkpoint::assign_varmap(&varmap, &checkpoint::read_tensors(&w, &device)?, &w)?;
-            let o = last_dir.join(OPTIMIZER_FILE);
-            opt.load_state(&checkpoint::read_tensors(&o, &device)?, st.step, &o)?;
-            st.seed
-        }
-        None => {
-            let seed = args.seed.unwrap_or(0);
-            crate::model::seeded_init(&varmap, seed)?;
-            seed
-        }
-    };
-
-    // Validation hold-out: 6% of the training split, by seed.
-    let val_idx = data::validation_indices(samples.len(), seed);
-    let validation: Vec<String> = val_idx
-        .iter()
-        .map(|&i| samples[i].bundle.meta.source.clone())
-        .collect();
-    if let Some(st) = &resumed {
-        if st.validation != validation {
+impl<'a> Run<'a> {
+    /// Check the flags and the data, build or restore the model; None when `--epochs` are
+    /// already done.
+    fn set_up(args: &'a TrainArgs) -> Result<Option<Self>> {
+        check_args(args)?;
+        let device = args.device.device()?;
+        let workers = Workers::new(args.jobs, &device)?;
+        let data = PreparedData::open(&args.data)?;
+        let samples = data.load_split(&args.split)?;
+        if !samples.iter().any(|s| s.bundle.has_labels()) {
             return Err(Error::input(
                 data.manifest_path(),
+                format!("split `{}` has no labelled faces to train on", args.split),
+            ));
+        }
+        let (last_dir, best_dir) = (args.out.join("last"), args.out.join("best"));
+        let resumed = resume_state(args, &last_dir, &best_dir)?;
+        let (batch_size, micro, params) = batching_and_optimiser(args, resumed.as_ref())?;
+        let info = model_info(args, resumed.is_some(), &last_dir, &data, &samples)?;
+        let varmap = VarMap::new();
+        let model = MeT::new(
+            &info.model,
+            VarBuilder::from_varmap(&varmap, DType::F32, &device),
+        )?;
+        let eval_model = MeT::new(&info.model, crate::model::detached(&varmap, &device))?;
+        let opt = AdamW::new(&varmap, params)?;
+        let mut run = Self {
+            args,
+            device,
+            workers,
+            manifest_path: data.manifest_path(),
+            samples,
+            info,
+            varmap,
+            model,
+            eval_model,
+            opt,
+            seed: args.seed.unwrap_or(0),
+            batch_size,
+            micro,
+            params,
+            train_idx: Vec::new(),
+            val_idx: Vec::new(),
+            validation: Vec::new(),
+            augment: args.augment_settings(),
+            schedule: args.schedule,
+            history: Vec::new(),
+            best: None,
+            start_epoch: 0,
+            last_dir,
+            best_dir,
+        };
+        match &resumed {
+            Some(st) => run.restore(st)?,
+            None => crate::model::seeded_init(&run.varmap, run.seed)?,
+        }
+        run.split(resumed.as_ref())?;
+        if run.start_epoch >= args.epochs {
+            eprintln!(
+                "met: {} already has {} epochs (--epochs {}); nothing to do",
+                args.out.display(),
+                run.start_epoch,
+                args.epochs
+            );
+            return Ok(None);
+        }
+        run.announce();
+        Ok(Some(run))
+    }
+
+    /// Continue from `last/`: weights, optimiser moments, and the run's own seed, augmentation,
+    /// schedule, history and best score.
+    fn restore(&mut self, st: &TrainState) -> Result<()> {
+        let w = self.last_dir.join(checkpoint::WEIGHTS_FILE);
+        checkpoint::assign_varmap(
+            &self.varmap,
+            &checkpoint::read_tensors(&w, &self.device)?,
+            &w,
+        )?;
+        let o = self.last_dir.join(OPTIMIZER_FILE);
+        let saved = checkpoint::read_tensors(&o, &self.device)?;
+        self.opt.load_state(&saved, st.step, &o)?;
+        self.seed = st.seed;
+        self.augment = st.augment;
+        self.schedule = st.schedule;
+        self.start_epoch = st.epoch;
+        self.history = read_history(&self.args.out.join(METRICS_FILE), st.epoch)?;
+        let best_state = self.best_dir.join(STATE_FILE);
+        if best_state.exists() {
+            self.best = read_json::<TrainState>(&best_state)?.val_accuracy;
+        }
+        Ok(())
+    }
+
+    /// The validation hold-out (6% of the split, by seed) and the training meshes; a resumed
+    /// run must find the same hold-out.
+    fn split(&mut self, resumed: Option<&TrainState>) -> Result<()> {
+        self.val_idx = data::validation_indices(self.samples.len(), self.seed);
+        self.validation = self
+            .val_idx
+            .iter()
+            .map(|&i| self.samples[i].bundle.meta.source.clone())
+            .collect();
+        if resumed.is_some_and(|st| st.validation != self.validation) {
+            return Err(Error::input(
+                &self.manifest_path,
                 "the training split changed since this run started (validation meshes differ)",
             ));
         }
+        self.train_idx = (0..self.samples.len())
+            .filter(|i| self.val_idx.binary_search(i).is_err())
+            .collect();
+        Ok(())
     }
-    let train_idx: Vec<usize> = (0..samples.len())
-        .filter(|i| val_idx.binary_search(i).is_err())
-        .collect();
-    // A resumed run keeps its own augmentation and schedule.
-    let (augment_settings, schedule) = match &resumed {
-        Some(st) => (st.augment, st.schedule),
-        None => (args.augment_settings(), args.schedule),
-    };
-    let steps_per_epoch = train_idx.len().div_ceil(batch_size) as u64;
-    let lr_at = |step: u64| schedule.lr(params.lr, step, steps_per_epoch * args.epochs as u64);
 
-    let metrics_path = args.out.join(METRICS_FILE);
-    let start_epoch = resumed.as_ref().map_or(0, |s| s.epoch);
-    let mut history = read_history(&metrics_path, start_epoch)?;
-    let mut best = match &resumed {
-        Some(_) if best_dir.join(STATE_FILE).exists() => {
-            read_json::<TrainState>(&best_dir.join(STATE_FILE))?.val_accuracy
-        }
-        _ => None,
-    };
-    if start_epoch >= args.epochs {
+    fn announce(&self) {
         eprintln!(
-            "met: {} already has {start_epoch} epochs (--epochs {}); nothing to do",
-            args.out.display(),
-            args.epochs
+            "met: training on {} meshes ({} held out for validation), {} classes, {} parameters, \
+             epochs {}..={}, batch {} (micro {}), {:?} attention, {} jobs",
+            self.train_idx.len(),
+            self.val_idx.len(),
+            self.info.classes.len(),
+            count_params(&self.varmap),
+            self.start_epoch + 1,
+            self.args.epochs,
+            self.batch_size,
+            self.micro,
+            self.info.attention,
+            self.workers.jobs()
         );
-        return Ok(());
     }
-    eprintln!(
-        "met: training on {} meshes ({} held out for validation), {} classes, {} parameters, \
-         epochs {}..={}, batch {} (micro {micro}), {:?} attention",
-        train_idx.len(),
-        val_idx.len(),
-        info.classes.len(),
-        count_params(&varmap),
-        start_epoch + 1,
-        args.epochs,
-        batch_size,
-        info.attention
-    );
 
-    let ctx = Context {
-        samples: &samples,
-        info: &info,
-        device: &device,
-        micro,
-        lr_at: &lr_at,
-    };
-    let last_epoch = args.stop_at.map_or(args.epochs, |s| s.min(args.epochs));
-    for epoch in start_epoch + 1..=last_epoch {
+    fn steps_per_epoch(&self) -> u64 {
+        self.train_idx.len().div_ceil(self.batch_size) as u64
+    }
+
+    /// Train one epoch, validate, write the checkpoints and the metrics line.
+    fn epoch(&mut self, epoch: usize) -> Result<()> {
         let t0 = Instant::now();
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(self.seed);
         rng.set_stream(epoch as u64);
-        let mut order = train_idx.clone();
+        let mut order = self.train_idx.clone();
         order.shuffle(&mut rng);
-        // Dropout masks of each epoch follow from (seed, epoch), so a resumed run repeats them.
-        model.set_dropout_seed(rand::Rng::random(&mut rng))?;
-        let (train_loss, train_acc) = ctx.train_epoch(
-            &model,
-            &mut opt,
-            &order,
-            batch_size,
-            augment_settings.as_ref(),
-            &mut rng,
-            epoch,
-            &last_dir,
-        )?;
+        let (train_loss, train_acc) = self.train_epoch(&order, epoch)?;
         let train_secs = t0.elapsed().as_secs_f64();
-
-        let (val_loss, val_acc) = if val_idx.is_empty() {
-            (None, None)
-        } else {
-            // Validation on detached copies of the weights (same storage): no graph is recorded.
-            let eval_model = MeT::new(&info.model, crate::model::detached(&varmap, &device))?;
-            let bundles: Vec<&Bundle> = val_idx.iter().map(|&i| &samples[i].bundle).collect();
-            let mut m = Metrics::new(info.classes.len());
-            let mut loss = 0.0;
-            let mut n = 0usize;
-            for out in crate::eval::infer(&eval_model, &bundles, micro, info.attention, &device)? {
-                let b = bundles[out.index];
-                let f = b.num_faces();
-                m.add(&MeshPrediction {
-                    labels: &b.labels[..f],
-                    predicted: &out.predicted[..f],
-                    area: &b.area[..f],
-                });
-                if let Some(l) = out.loss {
-                    loss += l;
-                    n += 1;
-                }
-            }
-            (Some(loss / n.max(1) as f64), Some(m.area_accuracy()))
-        };
+        let (val_loss, val_acc) = self.validate()?;
         if let Some(v) = val_loss.filter(|v| !v.is_finite()) {
             return Err(Error::invalid(format!(
                 "validation loss became {v} at epoch {epoch}; stopping ({})",
-                kept_note(&last_dir)
+                kept_note(&self.last_dir)
             )));
         }
-
         let score = val_acc.or(Some(train_acc));
-        let improved = match (score, best) {
+        let improved = match (score, self.best) {
             (Some(s), Some(b)) => s > b,
             (Some(_), None) => true,
             _ => false,
         };
         if improved {
-            best = score;
+            self.best = score;
         }
-        let state = TrainState {
-            epoch,
-            step: opt.step,
-            seed,
-            val_accuracy: score,
-            best_val_accuracy: best,
-            validation: validation.clone(),
-            optimizer: params,
-            batch_size,
-            micro_batch: micro,
-            augment: augment_settings,
-            schedule,
-        };
         let line = EpochMetrics {
             epoch,
-            step: opt.step,
+            step: self.opt.step,
             train_loss,
             train_accuracy: train_acc,
             val_loss,
             val_accuracy: val_acc,
             seconds: t0.elapsed().as_secs_f64(),
-            meshes_per_second: train_idx.len() as f64 / train_secs.max(1e-9),
+            meshes_per_second: self.train_idx.len() as f64 / train_secs.max(1e-9),
         };
-        // metrics.jsonl first: a kill before `last/` is replaced re-runs this epoch and
-        // `read_history` drops the line again.
-        history.push(line.clone());
-        write_history(&metrics_path, &history)?;
-        checkpoint::write_dir(&last_dir, |d| {
-            checkpoint::write_model_files(d, &info, &varmap)?;
-            let opt_bytes = checkpoint::tensors_to_bytes(&opt.state_tensors())?;
-            crate::atomic::write_bytes(&d.join(OPTIMIZER_FILE), &opt_bytes)?;
-            crate::atomic::write_json(&d.join(STATE_FILE), &state)
-        })?;
-        if improved {
-            checkpoint::write_dir(&best_dir, |d| {
-                checkpoint::write_model_files(d, &info, &varmap)?;
-                crate::atomic::write_json(&d.join(STATE_FILE), &state)
-            })?;
-        }
+        self.checkpoint(epoch, score, improved, line.clone())?;
         eprintln!(
             "epoch {epoch}/{}: train loss {:.4} acc {:.2}% | val loss {} acc {} | {:.1} s, {:.2} meshes/s{}",
-            args.epochs,
+            self.args.epochs,
             line.train_loss,
             100.0 * line.train_accuracy,
             val_loss.map_or("-".into(), |v| format!("{v:.4}")),
@@ -431,101 +422,115 @@ pub fn run(args: &TrainArgs) -> Result<()> {
             line.meshes_per_second,
             if improved { " (best)" } else { "" }
         );
+        Ok(())
     }
-    Ok(())
-}
 
-/// What an epoch needs besides the model and the optimiser.
-struct Context<'a> {
-    samples: &'a [Sample],
-    info: &'a ModelInfo,
-    device: &'a Device,
-    micro: usize,
-    /// Learning rate of optimiser step `n` (1-based).
-    lr_at: &'a dyn Fn(u64) -> f64,
-}
+    /// (mean loss, area accuracy) of the validation meshes, on the current weights.
+    fn validate(&self) -> Result<(Option<f64>, Option<f64>)> {
+        if self.val_idx.is_empty() {
+            return Ok((None, None));
+        }
+        let bundles: Vec<&Bundle> = self
+            .val_idx
+            .iter()
+            .map(|&i| &self.samples[i].bundle)
+            .collect();
+        let scores = crate::eval::score(
+            &self.eval_model,
+            &bundles,
+            self.micro,
+            self.info.attention,
+            &self.device,
+            &self.workers,
+        )?;
+        Ok((
+            Some(scores.loss.unwrap_or(0.0)),
+            Some(scores.metrics.area_accuracy()),
+        ))
+    }
 
-impl Context<'_> {
-    /// One pass over `order`; returns (mean loss per mesh, area-weighted train accuracy).
-    #[allow(clippy::too_many_arguments)]
-    fn train_epoch(
-        &self,
-        model: &MeT,
-        opt: &mut AdamW,
-        order: &[usize],
-        batch_size: usize,
-        augment_settings: Option<&AugmentSettings>,
-        rng: &mut rand_chacha::ChaCha8Rng,
+    /// Append the metrics line and replace `last/` (and `best/` when `improved`).
+    fn checkpoint(
+        &mut self,
         epoch: usize,
-        last_dir: &Path,
-    ) -> Result<(f64, f64)> {
-        let steps = order.len().div_ceil(batch_size) as u64;
+        score: Option<f64>,
+        improved: bool,
+        line: EpochMetrics,
+    ) -> Result<()> {
+        let state = TrainState {
+            epoch,
+            step: self.opt.step,
+            seed: self.seed,
+            val_accuracy: score,
+            best_val_accuracy: self.best,
+            validation: self.validation.clone(),
+            optimizer: self.params,
+            batch_size: self.batch_size,
+            micro_batch: self.micro,
+            augment: self.augment,
+            schedule: self.schedule,
+        };
+        // metrics.jsonl first: a kill before `last/` is replaced re-runs this epoch and
+        // `read_history` drops the line again.
+        self.history.push(line);
+        write_history(&self.args.out.join(METRICS_FILE), &self.history)?;
+        let (info, varmap, opt) = (&self.info, &self.varmap, &self.opt);
+        checkpoint::write_dir(&self.last_dir, |d| {
+            checkpoint::write_model_files(d, info, varmap)?;
+            let opt_bytes = checkpoint::tensors_to_bytes(&opt.state_tensors())?;
+            crate::atomic::write_bytes(&d.join(OPTIMIZER_FILE), &opt_bytes)?;
+            crate::atomic::write_json(&d.join(STATE_FILE), &state)
+        })?;
+        if improved {
+            checkpoint::write_dir(&self.best_dir, |d| {
+                checkpoint::write_model_files(d, info, varmap)?;
+                crate::atomic::write_json(&d.join(STATE_FILE), &state)
+            })?;
+        }
+        Ok(())
+    }
+
+    /// One pass over `order`; returns (mean loss per mesh, area-weighted train accuracy).
+    fn train_epoch(&mut self, order: &[usize], epoch: usize) -> Result<(f64, f64)> {
+        let steps = self.steps_per_epoch();
+        let total_steps = steps * self.args.epochs as u64;
         let bar = progress_bar(steps, epoch);
         let plain = !std::io::stderr().is_terminal();
         let t0 = Instant::now();
         let mut metrics = Metrics::new(self.info.classes.len());
         let (mut loss_sum, mut loss_meshes, mut seen) = (0f64, 0usize, 0usize);
-        for (step, batch) in order.chunks(batch_size).enumerate() {
-            let labelled = batch
-                .iter()
-                .filter(|&&i| has_labels(&self.samples[i].bundle))
-                .count();
-            if labelled == 0 {
+        for (i, batch) in order.chunks(self.batch_size).enumerate() {
+            let bundles: Vec<&Bundle> = batch.iter().map(|&j| &self.samples[j].bundle).collect();
+            if !bundles.iter().any(|b| b.has_labels()) {
                 continue;
             }
-            let mut acc = GradAccumulator::new(opt.vars().len());
-            for micro in batch.chunks(self.micro) {
-                let mut bundles: Vec<Bundle> = micro
-                    .iter()
-                    .map(|&i| self.samples[i].bundle.clone())
-                    .collect();
-                if let Some(s) = augment_settings {
-                    for b in &mut bundles {
-                        augment(b, s, rng);
-                    }
-                }
-                let refs: Vec<&Bundle> = bundles.iter().collect();
-                let input = Batch::from_bundles(&refs, self.device)?;
-                let targets = data::targets(&refs, self.device)?;
-                let logits = model.forward(&input, self.info.attention, true)?;
-                let loss = data::weighted_cross_entropy(&logits, &targets)?.sum_all()?;
-                let value = loss.to_scalar::<f32>()? as f64;
-                if !value.is_finite() {
-                    return Err(Error::invalid(format!(
-                        "loss became {value} at epoch {epoch}, step {} ({}); stopping ({})",
-                        opt.step + 1,
-                        micro
-                            .iter()
-                            .map(|&i| self.samples[i].path.display().to_string())
-                            .collect::<Vec<_>>()
-                            .join(", "),
-                        kept_note(last_dir)
-                    )));
-                }
-                let grads = (loss / labelled as f64)?.backward()?;
-                acc.add(opt.vars(), &grads)?;
-                drop(grads);
-                loss_sum += value;
-                loss_meshes += targets.meshes;
-                for (row, b) in data::argmax_rows(&logits)?.iter().zip(&refs) {
-                    let f = b.num_faces();
-                    metrics.add(&MeshPrediction {
-                        labels: &b.labels[..f],
-                        predicted: &row[..f],
-                        area: &b.area[..f],
-                    });
-                }
+            let step = Step {
+                model: &self.model,
+                vars: self.opt.vars(),
+                attention: self.info.attention,
+                device: &self.device,
+                workers: &self.workers,
+                micro: self.micro,
+                augment: self.augment.as_ref(),
+                seed: self.seed,
+                epoch,
+            };
+            let out = step.gradients(&bundles, batch, self.opt.step + 1)?;
+            self.check_step(&out, batch, epoch)?;
+            for (row, b) in out.predicted.iter().zip(&bundles) {
+                let f = b.num_faces();
+                metrics.add(&MeshPrediction {
+                    labels: &b.labels[..f],
+                    predicted: &row[..f],
+                    area: &b.area[..f],
+                });
             }
-            let norm = grad_norm(&acc.grads)?;
-            if !norm.is_finite() {
-                return Err(Error::invalid(format!(
-                    "gradient norm became {norm} (loss finite) at epoch {epoch}, step {}; stopping ({})",
-                    opt.step + 1,
-                    kept_note(last_dir)
-                )));
-            }
-            opt.params.lr = (self.lr_at)(opt.step + 1);
-            opt.apply(&acc.grads)?;
+            self.opt.params.lr = self
+                .schedule
+                .lr(self.params.lr, self.opt.step + 1, total_steps);
+            self.opt.apply(&out.grads.grads)?;
+            loss_sum += out.loss_sum;
+            loss_meshes += out.loss_meshes;
             seen += batch.len();
             let rate = seen as f64 / t0.elapsed().as_secs_f64().max(1e-9);
             let mean = loss_sum / loss_meshes.max(1) as f64;
@@ -534,7 +539,7 @@ impl Context<'_> {
             if plain {
                 eprintln!(
                     "epoch {epoch} step {}/{steps}: loss {mean:.4}, {rate:.2} meshes/s",
-                    step + 1
+                    i + 1
                 );
             }
         }
@@ -544,6 +549,81 @@ impl Context<'_> {
             metrics.area_accuracy(),
         ))
     }
+
+    /// Stop on a non-finite loss or gradient norm, naming the meshes; `last/` stays as it was.
+    fn check_step(&self, out: &StepOutput, batch: &[usize], epoch: usize) -> Result<()> {
+        let step = self.opt.step + 1;
+        let kept = kept_note(&self.last_dir);
+        if let Some((value, at)) = &out.bad_loss {
+            let paths: Vec<String> = at
+                .iter()
+                .map(|&j| self.samples[batch[j]].path.display().to_string())
+                .collect();
+            return Err(Error::invalid(format!(
+                "loss became {value} at epoch {epoch}, step {step} ({}); stopping ({kept})",
+                paths.join(", ")
+            )));
+        }
+        let norm = out.grads.norm()?;
+        if !norm.is_finite() {
+            return Err(Error::invalid(format!(
+                "gradient norm became {norm} (loss finite) at epoch {epoch}, step {step}; \
+                 stopping ({kept})"
+            )));
+        }
+        Ok(())
+    }
+}
+
+/// The saved state of `last/` when resuming; refuses a fresh run into a used folder.
+fn resume_state(args: &TrainArgs, last_dir: &Path, best_dir: &Path) -> Result<Option<TrainState>> {
+    checkpoint::recover(last_dir)?;
+    checkpoint::recover(best_dir)?;
+    if args.resume {
+        if !last_dir.join(checkpoint::CONFIG_FILE).exists() {
+            return Err(Error::input(last_dir, "no checkpoint to resume from"));
+        }
+        return Ok(Some(read_json(&last_dir.join(STATE_FILE))?));
+    }
+    if last_dir.exists() || best_dir.exists() {
+        return Err(Error::input(
+            &args.out,
+            "already holds a training run; pass --resume to continue it or choose another --out",
+        ));
+    }
+    Ok(None)
+}
+
+/// The model's `config.json`: the checkpoint's when resuming (with --attention applied), else
+/// from the flags and the data; checked against every bundle.
+fn model_info(
+    args: &TrainArgs,
+    resumed: bool,
+    last_dir: &Path,
+    data: &PreparedData,
+    samples: &[Sample],
+) -> Result<ModelInfo> {
+    let info = if resumed {
+        let mut info = checkpoint::read_info(last_dir)?;
+        if let Some(a) = args.attention {
+            info.attention = a;
+        }
+        info
+    } else {
+        let first = &samples[0].bundle;
+        let cfg = model_config(args, first.feature_dim(), data.manifest.classes.len())?;
+        ModelInfo::new(
+            cfg,
+            data.manifest.settings,
+            data.manifest.classes.clone(),
+            args.attention.unwrap_or_default(),
+        )
+    };
+    info.check_classes(&data.manifest.classes, &data.manifest_path())?;
+    for s in samples {
+        info.check_fits(&s.bundle, &s.path)?;
+    }
+    Ok(info)
 }
 
 fn progress_bar(steps: u64, epoch: usize) -> indicatif::ProgressBar {
@@ -558,32 +638,6 @@ fn progress_bar(steps: u64, epoch: usize) -> indicatif::ProgressBar {
     }
     bar.set_prefix(format!("epoch {epoch}"));
     bar
-}
-
-/// Euclidean norm of all gradients together.
-fn grad_norm(grads: &[Option<Tensor>]) -> Result<f64> {
-    let mut sq = 0f64;
-    for g in grads.iter().flatten() {
-        sq += g
-            .sqr()?
-            .sum_all()?
-            .to_dtype(DType::F64)?
-            .to_scalar::<f64>()?;
-    }
-    Ok(sq.sqrt())
-}
-
-pub(crate) fn has_labels(b: &Bundle) -> bool {
-    b.labels[..b.num_faces().min(b.n)].iter().any(|&l| l >= 0)
-}
-
-/// Where a stopped run's last good checkpoint is, or that it has none yet.
-fn kept_note(last_dir: &Path) -> String {
-    if last_dir.join(checkpoint::CONFIG_FILE).exists() {
-        format!("the last good checkpoint is kept in {}", last_dir.display())
-    } else {
-        "no checkpoint was written yet".into()
-    }
 }
 
 fn count_params(varmap: &VarMap) -> usize {
@@ -626,4 +680,13 @@ fn model_config(args: &TrainArgs, in_dim: usize, num_classes: usize) -> Result<C
         serde_json::from_value(merged).map_err(|e| bad(format!("bad model config: {e}")))?;
     cfg.check().map_err(|e| bad(e.to_string()))?;
     Ok(cfg)
+}
+
+/// Where a stopped run's last good checkpoint is, or that it has none yet.
+fn kept_note(last_dir: &Path) -> String {
+    if last_dir.join(checkpoint::CONFIG_FILE).exists() {
+        format!("the last good checkpoint is kept in {}", last_dir.display())
+    } else {
+        "no checkpoint was written yet".into()
+    }
 }

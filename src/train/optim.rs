@@ -88,15 +88,19 @@ impl AdamW {
             data.iter().map(|(k, v)| (k.clone(), v.clone())).collect();
         drop(data);
         named.sort_by(|a, b| a.0.cmp(&b.0));
-        let mut m = Vec::with_capacity(named.len());
-        for (_, var) in &named {
-            m.push(var.as_tensor().zeros_like()?.detach());
-        }
+        // Separate storage for every moment: the CPU update writes them in place.
+        let zeros = || -> Result<Vec<Tensor>> {
+            Ok(named
+                .iter()
+                .map(|(_, var)| var.as_tensor().zeros_like().map(|t| t.detach()))
+                .collect::<candle_core::Result<_>>()?)
+        };
+        let (m, v) = (zeros()?, zeros()?);
         let (names, vars) = named.into_iter().unzip();
         Ok(Self {
             names,
             vars,
-            v: m.clone(),
+            v,
             m,
             step: 0,
             params,
@@ -119,6 +123,33 @@ impl AdamW {
             let Some(g) = g else { continue };
             let var = &self.vars[i];
             let g = g.detach();
+            if fused::fits(&[var.as_tensor(), &self.m[i], &self.v[i]]) {
+                // In place, three passes, no allocation (the same arithmetic as below).
+                let g = g.contiguous()?;
+                self.m[i].inplace_op2(
+                    &g,
+                    &fused::Ema {
+                        beta: p.beta1,
+                        square: false,
+                    },
+                )?;
+                self.v[i].inplace_op2(
+                    &g,
+                    &fused::Ema {
+                        beta: p.beta2,
+                        square: true,
+                    },
+                )?;
+                let step = fused::AdamStep {
+                    lr: p.lr,
+                    weight_decay: p.weight_decay,
+                    eps: p.eps,
+                    c1,
+                    c2,
+                };
+                var.as_tensor().inplace_op3(&self.m[i], &self.v[i], &step)?;
+                continue;
+            }
             let m = ((&self.m[i] * p.beta1)? + (&g * (1.0 - p.beta1))?)?.detach();
             let v = ((&self.v[i] * p.beta2)? + (g.sqr()? * (1.0 - p.beta2))?)?.detach();
             let m_hat = (&m / c1)?;
@@ -162,7 +193,8 @@ impl AdamW {
                         format!("tensor `{key}` has shape {:?}", t.dims()),
                     ));
                 }
-                *slot = t.to_device(self.vars[i].device())?.detach();
+                // A copy of its own (updated in place on the CPU).
+                *slot = t.to_device(self.vars[i].device())?.copy()?.detach();
             }
         }
         self.step = step;
@@ -170,7 +202,8 @@ impl AdamW {
     }
 }
 
-/// Sums the gradients of several backward passes (gradient accumulation over micro-batches).
+/// Sums the gradients of several backward passes (gradient accumulation over micro-batches),
+/// in the order they are added. On the CPU the sums are made in place.
 pub struct GradAccumulator {
     pub grads: Vec<Option<Tensor>>,
 }
@@ -182,17 +215,189 @@ impl GradAccumulator {
         }
     }
 
-    pub fn add(&mut self, vars: &[Var], store: &candle_core::backprop::GradStore) -> Result<()> {
-        for (slot, var) in self.grads.iter_mut().zip(vars) {
-            if let Some(g) = store.get(var.as_tensor()) {
-                let g = g.detach();
-                *slot = Some(match slot.take() {
-                    Some(acc) => (acc + g)?.detach(),
-                    None => g,
-                });
-            }
+    /// Add one backward pass's gradients, `grads[i]` that of `vars[i]`.
+    pub fn add(&mut self, vars: &[Var], grads: Vec<Option<Tensor>>) -> Result<()> {
+        for ((slot, var), g) in self.grads.iter_mut().zip(vars).zip(grads) {
+            let Some(g) = g else { continue };
+            let g = g.detach();
+            *slot = Some(match slot.take() {
+                // A fresh contiguous tensor owned here alone, so that adding in place is safe.
+                None if fused::fits(&[&g]) => {
+                    let acc = Tensor::zeros(var.shape(), var.dtype(), var.device())?;
+                    acc.inplace_op2(&g.contiguous()?, &fused::AddAssign)?;
+                    acc
+                }
+                None => g,
+                Some(acc) if fused::fits(&[&acc, &g]) => {
+                    acc.inplace_op2(&g.contiguous()?, &fused::AddAssign)?;
+                    acc
+                }
+                Some(acc) => (acc + g)?.detach(),
+            });
         }
         Ok(())
+    }
+
+    /// Euclidean norm of all gradients together.
+    pub fn norm(&self) -> Result<f64> {
+        let mut sq = 0f64;
+        for g in self.grads.iter().flatten() {
+            sq += match fused::sum_squares(g) {
+                Some(s) => s,
+                None => g
+                    .sqr()?
+                    .sum_all()?
+                    .to_dtype(candle_core::DType::F64)?
+                    .to_scalar::<f64>()?,
+            };
+        }
+        Ok(sq.sqrt())
+    }
+}
+
+/// The optimiser's CPU kernels: in-place f32 loops over contiguous storage, used where every
+/// tensor involved is an f32 CPU tensor (elsewhere the composed ops run).
+mod fused {
+    use candle_core::{CpuStorage, DType, InplaceOp2, InplaceOp3, Layout, Result, Tensor};
+
+    pub fn fits(ts: &[&Tensor]) -> bool {
+        ts.iter()
+            .all(|t| t.device().is_cpu() && t.dtype() == DType::F32)
+    }
+
+    fn slice<'a>(s: &'a CpuStorage, l: &Layout) -> Result<&'a [f32]> {
+        let (a, b) = l
+            .contiguous_offsets()
+            .ok_or_else(|| candle_core::Error::Msg("optimizer: non-contiguous input".into()))?;
+        Ok(&s.as_slice::<f32>()?[a..b])
+    }
+
+    fn slice_mut<'a>(s: &'a mut CpuStorage, l: &Layout) -> Result<&'a mut [f32]> {
+        let (a, b) = l
+            .contiguous_offsets()
+            .ok_or_else(|| candle_core::Error::Msg("optimizer: non-contiguous target".into()))?;
+        match s {
+            CpuStorage::F32(v) => Ok(&mut v[a..b]),
+            _ => Err(candle_core::Error::Msg(
+                "optimizer: f32 tensors only".into(),
+            )),
+        }
+    }
+
+    fn same_len(a: usize, b: usize) -> Result<()> {
+        if a == b {
+            Ok(())
+        } else {
+            Err(candle_core::Error::Msg(format!(
+                "optimizer: {a} vs {b} elements"
+            )))
+        }
+    }
+
+    /// acc += g
+    pub struct AddAssign;
+
+    impl InplaceOp2 for AddAssign {
+        fn name(&self) -> &'static str {
+            "add-assign"
+        }
+
+        fn cpu_fwd(
+            &self,
+            s1: &mut CpuStorage,
+            l1: &Layout,
+            s2: &CpuStorage,
+            l2: &Layout,
+        ) -> Result<()> {
+            let (acc, g) = (slice_mut(s1, l1)?, slice(s2, l2)?);
+            same_len(acc.len(), g.len())?;
+            acc.iter_mut().zip(g).for_each(|(a, g)| *a += g);
+            Ok(())
+        }
+    }
+
+    /// Moment update: m = beta m + (1 - beta) g (g squared for the second moment).
+    pub struct Ema {
+        pub beta: f64,
+        pub square: bool,
+    }
+
+    impl InplaceOp2 for Ema {
+        fn name(&self) -> &'static str {
+            "adamw-moment"
+        }
+
+        fn cpu_fwd(
+            &self,
+            s1: &mut CpuStorage,
+            l1: &Layout,
+            s2: &CpuStorage,
+            l2: &Layout,
+        ) -> Result<()> {
+            let (m, g) = (slice_mut(s1, l1)?, slice(s2, l2)?);
+            same_len(m.len(), g.len())?;
+            let (b, a) = (self.beta as f32, (1.0 - self.beta) as f32);
+            if self.square {
+                m.iter_mut()
+                    .zip(g)
+                    .for_each(|(m, g)| *m = *m * b + g * g * a);
+            } else {
+                m.iter_mut().zip(g).for_each(|(m, g)| *m = *m * b + g * a);
+            }
+            Ok(())
+        }
+    }
+
+    /// theta = theta (1 - lr wd) - lr (m / c1) / (sqrt(v / c2) + eps)
+    pub struct AdamStep {
+        pub lr: f64,
+        pub weight_decay: f64,
+        pub eps: f64,
+        /// Bias corrections 1 - beta1^t and 1 - beta2^t.
+        pub c1: f64,
+        pub c2: f64,
+    }
+
+    impl InplaceOp3 for AdamStep {
+        fn name(&self) -> &'static str {
+            "adamw-step"
+        }
+
+        fn cpu_fwd(
+            &self,
+            s1: &mut CpuStorage,
+            l1: &Layout,
+            s2: &CpuStorage,
+            l2: &Layout,
+            s3: &CpuStorage,
+            l3: &Layout,
+        ) -> Result<()> {
+            let theta = slice_mut(s1, l1)?;
+            let (m, v) = (slice(s2, l2)?, slice(s3, l3)?);
+            same_len(theta.len(), m.len())?;
+            same_len(theta.len(), v.len())?;
+            let decay = (1.0 - self.lr * self.weight_decay) as f32;
+            let (lr, eps) = (self.lr as f32, self.eps as f32);
+            let (c1, c2) = (self.c1 as f32, self.c2 as f32);
+            for ((t, &m), &v) in theta.iter_mut().zip(m).zip(v) {
+                *t = *t * decay - lr * ((m / c1) / ((v / c2).sqrt() + eps));
+            }
+            Ok(())
+        }
+    }
+
+    /// Sum of squares of an f32 CPU tensor, in f64; None elsewhere.
+    pub fn sum_squares(t: &Tensor) -> Option<f64> {
+        if !fits(&[t]) {
+            return None;
+        }
+        let t = t.contiguous().ok()?;
+        let (s, l) = t.storage_and_layout();
+        let candle_core::Storage::Cpu(s) = &*s else {
+            return None;
+        };
+        let x = slice(s, l).ok()?;
+        Some(x.iter().map(|&v| (v as f64) * (v as f64)).sum())
     }
 }
 
@@ -219,6 +424,42 @@ mod tests {
 
     use super::*;
     use candle_core::{DType, Device};
+
+    /// The fused CPU update equals the composed one (the path of other devices).
+    #[test]
+    fn fused_update_equals_composed() {
+        let dev = Device::Cpu;
+        let run = |fused: bool| {
+            let vm = VarMap::new();
+            let dt = if fused { DType::F32 } else { DType::F64 };
+            let w = vm
+                .get((5,), "w", candle_nn::Init::Const(0.5), dt, &dev)
+                .unwrap();
+            let mut opt = AdamW::new(
+                &vm,
+                AdamWParams {
+                    lr: 0.01,
+                    ..Default::default()
+                },
+            )
+            .unwrap();
+            for k in 0..4 {
+                let g: Vec<f64> = (0..5)
+                    .map(|i| (i as f64 - 2.0) * (k + 1) as f64 * 0.3)
+                    .collect();
+                let g = Tensor::new(g, &dev).unwrap().to_dtype(dt).unwrap();
+                let mut acc = GradAccumulator::new(1);
+                acc.add(opt.vars(), vec![Some(g.clone())]).unwrap();
+                acc.add(opt.vars(), vec![Some(g)]).unwrap();
+                opt.apply(&acc.grads).unwrap();
+            }
+            w.to_dtype(DType::F64).unwrap().to_vec1::<f64>().unwrap()
+        };
+        let (a, b) = (run(true), run(false));
+        for (x, y) in a.iter().zip(&b) {
+            assert!((x - y).abs() < 1e-6, "{a:?} vs {b:?}");
+        }
+    }
 
     /// One step against a hand computation: with bias correction the first update is
     /// lr * sign(g) (plus decoupled decay).
