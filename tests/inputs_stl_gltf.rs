@@ -1,10 +1,9 @@
 //! STL and glTF/GLB input: the same mesh in each format loads to the faces of its OBJ, broken
 //! or truncated files give one line naming the file, and the generic layout takes them.
 
-#[path = "common/meshes.rs"]
-mod meshes;
 use base64::Engine;
-use meshes::*;
+mod common;
+use common::meshes::*;
 use met::mesh::InputMesh;
 use std::path::Path;
 

@@ -3,10 +3,8 @@
 //! the visible area, text labels, folder runs that finish past a broken mesh; and `met plot`.
 
 mod common;
-#[path = "common/meshes.rs"]
-mod meshes;
+use common::meshes::*;
 use common::{assert_fails_with, met, s, stderr};
-use meshes::*;
 use met::mesh::InputMesh;
 use met::output::{self, class_color, ColorMode, Labelled};
 use std::path::PathBuf;

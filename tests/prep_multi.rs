@@ -2,10 +2,8 @@
 //! manifest, `sets.json` naming each set's layout, and `met eval --data <out>/<set>` on one.
 
 mod common;
-#[path = "common/meshes.rs"]
-mod meshes;
+use common::meshes::*;
 use common::{met, s, stderr};
-use meshes::*;
 use met::prep::Manifest;
 use std::path::Path;
 

@@ -1,12 +1,13 @@
 //! Helpers shared by every integration test (each test file says `mod common;`): where the test
 //! data is ([`data`]), running the `met` binary ([`cli`]), the reference-mesh bundles and seeded
-//! models of the model tests ([`reference`]), and the synthetic prepared set of the train and
-//! eval tests ([`synthetic`]). Everything is re-exported here, so `use common::*` reaches it all.
+//! models of the model tests ([`reference`]), hand-built meshes in every input format
+//! ([`meshes`]), and the synthetic prepared set of the train and eval tests ([`synthetic`]). Everything is re-exported here, so `use common::*` reaches it all.
 //! Benchmarks do not include this module; they use the library.
 #![allow(dead_code, unused_imports)]
 
 pub mod cli;
 pub mod data;
+pub mod meshes;
 pub mod reference;
 pub mod synthetic;
 
