@@ -107,7 +107,7 @@ fn coseg_builtins_label_their_fixture_meshes() {
 /// Every built-in model (the f16 weights compiled into the binary) scores each fixture test
 /// mesh as the committed `results/<set>/eval.json` (the f32 run's `met eval` on the whole test
 /// split) says, within half a point: what the README's table claims is what the binary does.
-/// (The human model is far below the paper on these SHREC meshes, 30-44%; this pins it.)
+/// (The human model is far below the paper on these SHREC meshes, 36-46%; this pins it.)
 #[test]
 fn builtins_reproduce_the_committed_per_mesh_scores() {
     let tmp = tempfile::tempdir().unwrap();
@@ -128,7 +128,7 @@ fn builtins_reproduce_the_committed_per_mesh_scores() {
 }
 
 /// The human model labels meshes of its training distribution (two fixture training meshes)
-/// as its validation accuracy says (84%): its weakness is the SHREC test meshes, not the
+/// as its validation accuracy says (88%): its weakness is the SHREC test meshes, not the
 /// weights or the pipeline.
 #[test]
 fn human_builtin_labels_its_training_fixture_meshes() {
