@@ -50,17 +50,7 @@ pub fn run(args: &PlotArgs) -> Result<()> {
 
 /// Every line of a metrics.jsonl; an empty or malformed file is an error naming the line.
 pub fn read_metrics(path: &Path) -> Result<Vec<EpochMetrics>> {
-    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-    let mut out = Vec::new();
-    for (i, line) in text
-        .lines()
-        .enumerate()
-        .filter(|(_, l)| !l.trim().is_empty())
-    {
-        let m: EpochMetrics = serde_json::from_str(line)
-            .map_err(|e| Error::input(path, format!("line {}: {e}", i + 1)))?;
-        out.push(m);
-    }
+    let out = crate::train::parse_history(path)?;
     if out.is_empty() {
         return Err(Error::input(path, "no epochs recorded yet"));
     }

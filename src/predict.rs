@@ -527,15 +527,9 @@ fn run_many(args: &PredictArgs) -> Result<()> {
         pb.inc(1);
         s
     };
-    let work = || meshes.par_iter().zip(&targets).map(one).collect::<Vec<_>>();
-    let per_mesh = match args.jobs {
-        Some(j) => rayon::ThreadPoolBuilder::new()
-            .num_threads(j.max(1))
-            .build()
-            .map_err(|e| Error::invalid(format!("thread pool: {e}")))?
-            .install(work),
-        None => work(),
-    };
+    let per_mesh = crate::prep::command::with_jobs(args.jobs, || {
+        meshes.par_iter().zip(&targets).map(one).collect::<Vec<_>>()
+    })?;
     pb.finish_and_clear();
     let failed = per_mesh.iter().filter(|m| m.error.is_some()).count();
     let summary = Summary {

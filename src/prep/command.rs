@@ -301,17 +301,27 @@ fn prepare_items(args: &PrepArgs, ds: &Dataset, out: &Path, reuse: bool) -> Resu
         pb.inc(1);
         o
     };
-    let work = || -> Vec<Outcome> { ds.items.par_iter().map(one).collect() };
-    let outcomes = match args.jobs {
-        Some(j) => rayon::ThreadPoolBuilder::new()
+    let outcomes = with_jobs(args.jobs, || -> Vec<Outcome> {
+        ds.items.par_iter().map(one).collect()
+    })?;
+    pb.finish_and_clear();
+    Ok(outcomes)
+}
+
+/// `work` on `jobs` rayon threads (None: the global pool, every core); also used by
+/// `met predict DIR`.
+pub(crate) fn with_jobs<T: Send>(
+    jobs: Option<usize>,
+    work: impl FnOnce() -> T + Send,
+) -> Result<T> {
+    match jobs {
+        Some(j) => Ok(rayon::ThreadPoolBuilder::new()
             .num_threads(j.max(1))
             .build()
             .map_err(|e| Error::invalid(format!("thread pool: {e}")))?
-            .install(work),
-        None => work(),
-    };
-    pb.finish_and_clear();
-    Ok(outcomes)
+            .install(work)),
+        None => Ok(work()),
+    }
 }
 
 /// A progress bar on a terminal, nothing otherwise (also used by `met predict DIR`).

@@ -9,7 +9,7 @@ pub mod optim;
 mod state;
 pub mod step;
 
-pub use state::{EpochMetrics, TrainState};
+pub use state::{parse_history, EpochMetrics, TrainState};
 
 use crate::augment::{AugmentSettings, Rotation};
 use crate::bundle::Bundle;

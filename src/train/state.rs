@@ -55,20 +55,22 @@ pub(crate) fn read_history(path: &Path, epoch: usize) -> Result<Vec<EpochMetrics
     if epoch == 0 || !path.exists() {
         return Ok(Vec::new());
     }
+    let mut out = parse_history(path)?;
+    out.retain(|m| m.epoch <= epoch);
+    Ok(out)
+}
+
+/// Every line of a `metrics.jsonl`; a malformed line is an error naming it.
+pub fn parse_history(path: &Path) -> Result<Vec<EpochMetrics>> {
     let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-    let mut out = Vec::new();
-    for (i, line) in text
-        .lines()
+    text.lines()
         .enumerate()
         .filter(|(_, l)| !l.trim().is_empty())
-    {
-        let m: EpochMetrics = serde_json::from_str(line)
-            .map_err(|e| Error::input(path, format!("line {}: {e}", i + 1)))?;
-        if m.epoch <= epoch {
-            out.push(m);
-        }
-    }
-    Ok(out)
+        .map(|(i, line)| {
+            serde_json::from_str(line)
+                .map_err(|e| Error::input(path, format!("line {}: {e}", i + 1)))
+        })
+        .collect()
 }
 
 pub(crate) fn write_history(path: &Path, history: &[EpochMetrics]) -> Result<()> {
