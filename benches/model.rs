@@ -181,7 +181,8 @@ fn run_case(preset: &str, attention: Attention, train: bool, reps: usize, warmup
             };
             let out = step.gradients(&bundles, &ids, opt.step + 1).expect("step");
             assert!(out.bad_loss.is_none());
-            opt.apply(&out.grads.grads).expect("update");
+            opt.apply_on(&out.grads.grads, Some(&workers))
+                .expect("update");
         } else {
             let scores =
                 met::eval::score(&eval_model, &bundles, 1, attention, &Device::Cpu, &workers)

@@ -528,7 +528,7 @@ impl<'a> Run<'a> {
             self.opt.params.lr = self
                 .schedule
                 .lr(self.params.lr, self.opt.step + 1, total_steps);
-            self.opt.apply(&out.grads.grads)?;
+            self.opt.apply_on(&out.grads.grads, Some(&self.workers))?;
             loss_sum += out.loss_sum;
             loss_meshes += out.loss_meshes;
             seen += batch.len();

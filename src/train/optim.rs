@@ -3,6 +3,7 @@
 //! candle's optimiser keeps them private.
 
 use crate::error::{Error, Result};
+use crate::parallel::Workers;
 use candle_core::{Tensor, Var};
 use candle_nn::VarMap;
 use std::collections::HashMap;
@@ -115,52 +116,74 @@ impl AdamW {
     /// One update. `grads[i]` is the gradient of `vars()[i]`; a variable without one (`None`)
     /// is left untouched, as PyTorch skips parameters whose `.grad` is None.
     pub fn apply(&mut self, grads: &[Option<Tensor>]) -> Result<()> {
-        let p = self.params;
+        self.apply_on(grads, None)
+    }
+
+    /// [`Self::apply`] with the variables' in-place CPU updates shared out over `workers`
+    /// (each variable's update is independent; the numbers do not depend on the workers).
+    /// The paper preset's 33 M parameters made the serial update a tenth of a bench step.
+    pub fn apply_on(&mut self, grads: &[Option<Tensor>], workers: Option<&Workers>) -> Result<()> {
         self.step += 1;
-        let t = self.step as i32;
-        let (c1, c2) = (1.0 - p.beta1.powi(t), 1.0 - p.beta2.powi(t));
+        let update = self.update_constants();
+        let in_place = |i: usize| match &grads[i] {
+            Some(g) => fused::fits(&[self.vars[i].as_tensor(), &self.m[i], &self.v[i], g]),
+            None => true,
+        };
+        if (0..grads.len()).all(in_place) {
+            let one = |i: usize| match &grads[i] {
+                Some(g) => self.update_in_place(i, g, &update),
+                None => Ok(()),
+            };
+            return match workers {
+                Some(w) => w.map(grads.len(), one).map(drop),
+                None => (0..grads.len()).try_for_each(one),
+            };
+        }
         for (i, g) in grads.iter().enumerate() {
             let Some(g) = g else { continue };
-            let var = &self.vars[i];
-            let g = g.detach();
-            if fused::fits(&[var.as_tensor(), &self.m[i], &self.v[i]]) {
-                // In place, three passes, no allocation (the same arithmetic as below).
-                let g = g.contiguous()?;
-                self.m[i].inplace_op2(
-                    &g,
-                    &fused::Ema {
-                        beta: p.beta1,
-                        square: false,
-                    },
-                )?;
-                self.v[i].inplace_op2(
-                    &g,
-                    &fused::Ema {
-                        beta: p.beta2,
-                        square: true,
-                    },
-                )?;
-                let step = fused::AdamStep {
-                    lr: p.lr,
-                    weight_decay: p.weight_decay,
-                    eps: p.eps,
-                    c1,
-                    c2,
-                };
-                var.as_tensor().inplace_op3(&self.m[i], &self.v[i], &step)?;
-                continue;
-            }
-            let m = ((&self.m[i] * p.beta1)? + (&g * (1.0 - p.beta1))?)?.detach();
-            let v = ((&self.v[i] * p.beta2)? + (g.sqr()? * (1.0 - p.beta2))?)?.detach();
-            let m_hat = (&m / c1)?;
-            let v_hat = (&v / c2)?;
-            let update = (m_hat / (v_hat.sqrt()? + p.eps)?)?;
-            let theta = var.as_tensor().detach();
-            let next = ((theta * (1.0 - p.lr * p.weight_decay))? - (update * p.lr)?)?;
-            var.set(&next)?;
-            self.m[i] = m;
-            self.v[i] = v;
+            self.update_composed(i, &g.detach(), &update)?;
         }
+        Ok(())
+    }
+
+    /// This step's learning-rate, decay and bias-correction constants.
+    fn update_constants(&self) -> fused::AdamStep {
+        let p = self.params;
+        let t = self.step as i32;
+        fused::AdamStep {
+            lr: p.lr,
+            weight_decay: p.weight_decay,
+            eps: p.eps,
+            c1: 1.0 - p.beta1.powi(t),
+            c2: 1.0 - p.beta2.powi(t),
+        }
+    }
+
+    /// In place on f32 CPU storage, three passes, no allocation (the arithmetic of
+    /// [`Self::update_composed`]).
+    fn update_in_place(&self, i: usize, g: &Tensor, step: &fused::AdamStep) -> Result<()> {
+        let p = self.params;
+        let g = g.detach().contiguous()?;
+        let ema = |beta, square| fused::Ema { beta, square };
+        self.m[i].inplace_op2(&g, &ema(p.beta1, false))?;
+        self.v[i].inplace_op2(&g, &ema(p.beta2, true))?;
+        self.vars[i]
+            .as_tensor()
+            .inplace_op3(&self.m[i], &self.v[i], step)?;
+        Ok(())
+    }
+
+    /// With composed ops, on any device.
+    fn update_composed(&mut self, i: usize, g: &Tensor, k: &fused::AdamStep) -> Result<()> {
+        let p = self.params;
+        let m = ((&self.m[i] * p.beta1)? + (g * (1.0 - p.beta1))?)?.detach();
+        let v = ((&self.v[i] * p.beta2)? + (g.sqr()? * (1.0 - p.beta2))?)?.detach();
+        let update = ((&m / k.c1)? / ((&v / k.c2)?.sqrt()? + p.eps)?)?;
+        let theta = self.vars[i].as_tensor().detach();
+        let next = ((theta * (1.0 - p.lr * p.weight_decay))? - (update * p.lr)?)?;
+        self.vars[i].set(&next)?;
+        self.m[i] = m;
+        self.v[i] = v;
         Ok(())
     }
 
@@ -219,14 +242,17 @@ impl GradAccumulator {
     pub fn add(&mut self, vars: &[Var], grads: Vec<Option<Tensor>>) -> Result<()> {
         for ((slot, var), g) in self.grads.iter_mut().zip(vars).zip(grads) {
             let Some(g) = g else { continue };
+            if g.dims() != var.dims() {
+                return Err(Error::invalid(format!(
+                    "a gradient of shape {:?} for a variable of shape {:?}",
+                    g.dims(),
+                    var.dims()
+                )));
+            }
             let g = g.detach();
             *slot = Some(match slot.take() {
                 // A fresh contiguous tensor owned here alone, so that adding in place is safe.
-                None if fused::fits(&[&g]) => {
-                    let acc = Tensor::zeros(var.shape(), var.dtype(), var.device())?;
-                    acc.inplace_op2(&g.contiguous()?, &fused::AddAssign)?;
-                    acc
-                }
+                None if fused::fits(&[&g]) => g.contiguous()?.copy()?,
                 None => g,
                 Some(acc) if fused::fits(&[&acc, &g]) => {
                     acc.inplace_op2(&g.contiguous()?, &fused::AddAssign)?;
