@@ -107,8 +107,19 @@ impl<'a> Mat<'a> {
 fn matmul(dst: &mut [f32], acc: bool, lhs: Mat, rhs: Mat, m: usize, n: usize, k: usize) {
     assert!(dst.len() >= m * n && lhs.data.len() >= m * k && rhs.data.len() >= k * n);
     let threads = candle_core::utils::get_num_threads();
+    // On a mesh-parallel worker (parallel.rs: ops single-threaded, threads = 1) a product is
+    // still split in two rayon tasks of the workers' pool: a worker whose mesh is done
+    // steals half of a busy one's product instead of idling (a chair beside a larger human
+    // mesh), and with every worker busy the caller runs both halves itself. Each output
+    // element is summed in the same order either way, so the numbers do not change.
+    let workers = match rayon::current_thread_index() {
+        Some(_) => rayon::current_num_threads(),
+        None => 1,
+    };
     let parallelism = if threads > 1 {
         gemm::Parallelism::Rayon(threads)
+    } else if workers > 1 {
+        gemm::Parallelism::Rayon(workers)
     } else {
         gemm::Parallelism::None
     };
