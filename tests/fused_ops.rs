@@ -372,3 +372,29 @@ fn the_model_gives_the_same_logits_and_gradients_fused_and_composed() {
         }
     }
 }
+
+/// vendor/candle-core stores the first gradient that reaches a tensor as it is instead of
+/// adding it to zeros: a tensor used once, used several times, subtracted, broadcast and
+/// reduced must still get its exact gradient (small integers and halves: no rounding).
+#[test]
+fn patched_backward_gives_exact_gradients() {
+    let dev = Device::Cpu;
+    let x = Var::new(&[[1f32, -2., 3.], [0.5, 4., -1.]], &dev).unwrap();
+    let b = Var::new(&[0.25f32, -1., 2.], &dev).unwrap();
+    let c = Var::new(&[[2f32], [-3.]], &dev).unwrap();
+    let (xt, bt, ct) = (x.as_tensor(), b.as_tensor(), c.as_tensor());
+    // L = sum(x*x - x + b) + 2 sum(x) - sum(b) + sum(c * rowmax(x)); x is used five times,
+    // b broadcast over the rows and subtracted, c used once.
+    let terms = ((xt * xt).unwrap() - xt).unwrap().broadcast_add(bt).unwrap();
+    let rowmax = xt.max_keepdim(1).unwrap();
+    let loss = (terms.sum_all().unwrap() + (xt.sum_all().unwrap() * 2.0).unwrap()).unwrap();
+    let loss = (loss - bt.sum_all().unwrap()).unwrap();
+    let loss = (loss + (ct * &rowmax).unwrap().sum_all().unwrap()).unwrap();
+    let g = loss.backward().unwrap();
+    let got = |v: &Var| flat(g.get(v.as_tensor()).expect("a gradient"));
+    // dL/dx = 2x + 1, plus c_i at each row's maximum (3 in row 0, 4 in row 1).
+    assert_eq!(got(&x), [3., -3., 7. + 2., 2., 9. - 3., -1.]);
+    // dL/db = 2 rows - 1; dL/dc = the row maxima.
+    assert_eq!(got(&b), [1., 1., 1.]);
+    assert_eq!(got(&c), [3., 4.]);
+}
