@@ -21,8 +21,11 @@ MET=${MET:-target/release/met}
 # only with a binary from before 49c8ec2:
 #   git worktree add ../met-fea6c00 fea6c00 && (cd ../met-fea6c00 && cargo build --release)
 #   MET_OLD=../met-fea6c00/target/release/met results/run.sh
-# The others were trained by met at 9795a4b (any later binary gives the same numbers,
-# whatever -j is, as tests/train_parallel.rs checks).
+# The runs marked 9795a4b were trained by met at that commit; they replay with any binary up
+# to b6d2995, the parent of dc0dc37 (whatever -j is, as tests/train_parallel.rs checks). From
+# dc0dc37 on, products run gemm's AVX-512 kernels where the CPU has them, whose rounding
+# differs: the same commands give slightly different runs there, and on CPUs without AVX-512.
+# The runs marked LONG were trained by met at 71c5927 on this project's AVX-512 machine.
 MET_OLD=${MET_OLD:-$MET}
 export CANDLE_NUM_THREADS=1 RAYON_NUM_THREADS=1
 cargo build --release
@@ -46,12 +49,15 @@ train_old coseg_chairs "${base[@]}" --rotate up --epochs 25 --stop-at 6
 train_old coseg_chairs --resume --epochs 20 --lr 5e-5 --batch-size 12 --micro-batch 2 --stop-at 10
 train_old coseg_chairs --resume --epochs 18 --lr 5e-4 --batch-size 4 --micro-batch 2
 
-train_old coseg_vases "${base[@]}" --rotate up --epochs 15
-# Validation accuracy was still rising at epoch 15 (93.2%): 10 more epochs, cosine restarted.
-train_old coseg_vases --resume --epochs 25
+# LONG: 150 epochs in one cosine schedule (-j 1, two runs side by side, ~16 s an epoch). The
+# built-in model before was a 25-epoch run (93.64% validation, 94.00% test): `train_old
+# coseg_vases "${base[@]}" --rotate up --epochs 15`, then `--resume --epochs 25`.
+train coseg_vases "${base[@]}" --rotate up --epochs 150
 
-# (An earlier 18-epoch run, 90.5% validation and 87.8% test, was the built-in model before.)
-train coseg_aliens "${base[@]}" --rotate up --epochs 40
+# LONG: 150 epochs in one cosine schedule. Built-in models before: a 40-epoch run by met at
+# 9795a4b (94.14% validation, 92.34% test; this line with --epochs 40) and an 18-epoch run
+# (90.5% validation, 87.8% test).
+train coseg_aliens "${base[@]}" --rotate up --epochs 150
 
 # human_seg files use several up axes (y, z, SCAPE x): a random signed axis as up plus a
 # heading. (A first run with --rotate so3 reached 76.2% validation after 6 epochs against 86%
@@ -65,6 +71,6 @@ train human_seg --resume --epochs 30 -j 1
 # metrics.jsonl, and the built-in models (f16, checked against f32 on the test split).
 cargo build --release --example export_builtin
 results/export.sh coseg_chairs chairs "COSEG chairs (large set): back, seat, legs" back,seat,legs 18 "see results/run.sh (coseg_chairs)" "$WORK"
-results/export.sh coseg_vases vases "COSEG vases (large set): four parts, top to bottom" - 25 "see results/run.sh (coseg_vases)" "$WORK"
-results/export.sh coseg_aliens aliens "COSEG tele-aliens: four parts" - 18 "see results/run.sh (coseg_aliens)" "$WORK"
-results/export.sh human_seg human "Human bodies (Maron et al. 2017): eight parts" "head,hand,lower arm,upper arm,torso,upper leg,lower leg,foot" 12 "see results/run.sh (human_seg)" "$WORK"
+results/export.sh coseg_vases vases "COSEG vases (large set): four parts, top to bottom" - 150 "see results/run.sh (coseg_vases)" "$WORK"
+results/export.sh coseg_aliens aliens "COSEG tele-aliens: four parts" - 150 "see results/run.sh (coseg_aliens)" "$WORK"
+results/export.sh human_seg human "Human bodies (Maron et al. 2017): eight parts" "head,hand,lower arm,upper arm,torso,upper leg,lower leg,foot" 30 "see results/run.sh (human_seg)" "$WORK"
