@@ -5,10 +5,8 @@
 #   results/run.sh [DATA] [WORK]     DATA: the MeshCNN sets (default ../shared/data)
 #                                    WORK: prepared data and run folders (default ./work)
 #
-# The training commands are the runs as they happened, interruptions included: chairs was
-# stopped, resumed once with the defaults of an earlier `met` (--lr 5e-5, batch 12:
-# `--resume` did not yet keep the run's own values) and resumed again with the run's values.
-# `--stop-at` replays each stop exactly. Every choice (preset, rotation, lr, epochs) was fixed
+# The training commands are the runs as they happened, interruptions included (`--stop-at`
+# replays each stop exactly). Every choice (preset, rotation, lr, epochs) was fixed
 # before training or read off the validation split; the test split was scored once at the end.
 set -euo pipefail
 DATA=${1:-../shared/data}
@@ -45,9 +43,12 @@ for set in coseg_chairs coseg_vases coseg_aliens human_seg; do
   "$MET" prep "$DATA/$set" -o "$WORK/prep/$set"
 done
 
-train_old coseg_chairs "${base[@]}" --rotate up --epochs 25 --stop-at 6
-train_old coseg_chairs --resume --epochs 20 --lr 5e-5 --batch-size 12 --micro-batch 2 --stop-at 10
-train_old coseg_chairs --resume --epochs 18 --lr 5e-4 --batch-size 4 --micro-batch 2
+# LONG: 80 epochs in one cosine schedule (-j 2, ~11 s an epoch). The built-in model before was
+# an 18-epoch run (98.35% validation, 98.69% test), stopped and resumed twice:
+#   train_old coseg_chairs "${base[@]}" --rotate up --epochs 25 --stop-at 6
+#   train_old coseg_chairs --resume --epochs 20 --lr 5e-5 --batch-size 12 --micro-batch 2 --stop-at 10
+#   train_old coseg_chairs --resume --epochs 18 --lr 5e-4 --batch-size 4 --micro-batch 2
+train coseg_chairs "${base[@]}" --rotate up --epochs 80
 
 # LONG: 150 epochs in one cosine schedule (-j 1, two runs side by side, ~16 s an epoch). The
 # built-in model before was a 25-epoch run (93.64% validation, 94.00% test): `train_old
@@ -70,7 +71,7 @@ train human_seg --resume --epochs 30 -j 1
 # Scores on the test split (as it is, and every test mesh turned by a random angle about y),
 # metrics.jsonl, and the built-in models (f16, checked against f32 on the test split).
 cargo build --release --example export_builtin
-results/export.sh coseg_chairs chairs "COSEG chairs (large set): back, seat, legs" back,seat,legs 18 "see results/run.sh (coseg_chairs)" "$WORK"
+results/export.sh coseg_chairs chairs "COSEG chairs (large set): back, seat, legs" back,seat,legs 80 "see results/run.sh (coseg_chairs)" "$WORK"
 results/export.sh coseg_vases vases "COSEG vases (large set): four parts, top to bottom" - 150 "see results/run.sh (coseg_vases)" "$WORK"
 results/export.sh coseg_aliens aliens "COSEG tele-aliens: four parts" - 150 "see results/run.sh (coseg_aliens)" "$WORK"
 results/export.sh human_seg human "Human bodies (Maron et al. 2017): eight parts" "head,hand,lower arm,upper arm,torso,upper leg,lower leg,foot" 30 "see results/run.sh (human_seg)" "$WORK"
