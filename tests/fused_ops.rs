@@ -385,7 +385,10 @@ fn patched_backward_gives_exact_gradients() {
     let (xt, bt, ct) = (x.as_tensor(), b.as_tensor(), c.as_tensor());
     // L = sum(x*x - x + b) + 2 sum(x) - sum(b) + sum(c * rowmax(x)); x is used five times,
     // b broadcast over the rows and subtracted, c used once.
-    let terms = ((xt * xt).unwrap() - xt).unwrap().broadcast_add(bt).unwrap();
+    let terms = ((xt * xt).unwrap() - xt)
+        .unwrap()
+        .broadcast_add(bt)
+        .unwrap();
     let rowmax = xt.max_keepdim(1).unwrap();
     let loss = (terms.sum_all().unwrap() + (xt.sum_all().unwrap() * 2.0).unwrap()).unwrap();
     let loss = (loss - bt.sum_all().unwrap()).unwrap();
