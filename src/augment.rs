@@ -9,6 +9,7 @@
 //! sign). Padding rows are left zero.
 
 use crate::bundle::Bundle;
+use crate::orient::TO_Y_UP;
 use rand::Rng;
 
 /// Which random rotation training applies to each mesh.
@@ -88,16 +89,6 @@ impl AugmentSettings {
     }
 }
 
-/// Proper rotations taking the y axis to +y, -y, +x, -x, +z, -z (row-major).
-const AXIS_UP: [[[f32; 3]; 3]; 6] = [
-    [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
-    [[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]],
-    [[0.0, 1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, 1.0]],
-    [[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]],
-    [[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]],
-    [[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]],
-];
-
 fn matmul(a: &[[f32; 3]; 3], b: &[[f32; 3]; 3]) -> [[f32; 3]; 3] {
     [0, 1, 2].map(|i| [0, 1, 2].map(|j| (0..3).map(|k| a[i][k] * b[k][j]).sum()))
 }
@@ -153,7 +144,7 @@ pub fn augment(bundle: &mut Bundle, settings: &AugmentSettings, rng: &mut impl R
         Rotation::Up => rotation_about_y(rng.random_range(0.0..std::f64::consts::TAU)),
         Rotation::Axes => {
             let heading = rotation_about_y(rng.random_range(0.0..std::f64::consts::TAU));
-            matmul(&AXIS_UP[rng.random_range(0..6)], &heading)
+            matmul(&TO_Y_UP[rng.random_range(0..6)], &heading)
         }
         Rotation::None => rotation_about_y(0.0),
     };
@@ -191,6 +182,12 @@ pub fn turn_about_up(bundle: &mut Bundle, angle: f64) {
         [0.0; 3],
         &vec![1.0; e],
     );
+}
+
+/// Turn the real feature rows of `bundle` by `rot` (row-major, a proper rotation).
+pub fn rotate(bundle: &mut Bundle, rot: &[[f32; 3]; 3]) {
+    let e = bundle.feature_dim() - 12;
+    transform(bundle, rot, 1.0, [0.0; 3], &vec![1.0; e]);
 }
 
 /// v -> scale * rot v + shift for every vertex, n -> rot n, eigenvector column j times signs[j].
@@ -340,13 +337,13 @@ mod tests {
 
     #[test]
     fn axis_rotations_are_proper_and_reach_every_axis() {
-        for (i, m) in AXIS_UP.iter().enumerate() {
+        for (i, m) in TO_Y_UP.iter().enumerate() {
             let det = m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
                 - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
                 + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0]);
             assert_eq!(det, 1.0, "matrix {i}");
         }
-        let ups: Vec<[f32; 3]> = AXIS_UP.iter().map(|m| apply(m, &[0.0, 1.0, 0.0])).collect();
+        let ups: Vec<[f32; 3]> = TO_Y_UP.iter().map(|m| apply(m, &[0.0, 1.0, 0.0])).collect();
         let want = [
             [0., 1., 0.],
             [0., -1., 0.],

@@ -8,6 +8,7 @@ use crate::device::DeviceArg;
 use crate::error::{Error, Result};
 use crate::metrics::{self, MeshPrediction, Metrics, Summary};
 use crate::model::{Attention, Batch, MeT};
+use crate::orient::{Up, UpAxis};
 use crate::parallel::Workers;
 use candle_core::Device;
 use std::path::{Path, PathBuf};
@@ -34,10 +35,16 @@ pub struct EvalArgs {
     /// Meshes per forward pass.
     #[arg(long, default_value_t = 2)]
     pub batch_size: usize,
-    /// Turn every mesh by a random angle about the up axis (y) before scoring, seeded by
-    /// --turn-seed: the check that a model does not depend on the heading of a mesh.
-    #[arg(long)]
-    pub turn: bool,
+    /// Turn every mesh at random before scoring, seeded by --turn-seed: by an angle about the
+    /// up axis (y; `--turn` alone), the check that a model does not depend on the heading of
+    /// a mesh; or to a random signed axis as up and then a heading (axes), the check of
+    /// `--up auto`.
+    #[arg(long, value_enum, num_args = 0..=1, default_missing_value = "up")]
+    pub turn: Option<Turn>,
+    /// The up axis of the meshes as prepared: y, z, or auto (score each mesh as labelled with
+    /// the most confident of the six signed axes as up, as `met predict --up auto` does).
+    #[arg(long, value_enum, default_value_t)]
+    pub up: UpAxis,
     /// Seed of the --turn angles (mesh i of the split gets the i-th angle).
     #[arg(long, default_value_t = 0)]
     pub turn_seed: u64,
@@ -49,6 +56,15 @@ pub struct EvalArgs {
     pub jobs: Option<usize>,
 }
 
+/// `met eval --turn`: how each mesh is turned before scoring.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Turn {
+    /// A uniform angle about the up axis (y).
+    Up,
+    /// A uniform signed coordinate axis to up (y), then a uniform angle about y.
+    Axes,
+}
+
 /// Scores of one mesh.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct MeshReport {
@@ -57,6 +73,9 @@ pub struct MeshReport {
     pub face_accuracy: Option<f64>,
     pub loss: Option<f64>,
     pub soft_edge_accuracy: Option<f64>,
+    /// The axis `--up auto` took as up ("+y", "-z", ...).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub up: Option<&'static str>,
 }
 
 /// Everything `met eval` prints on stdout.
@@ -92,25 +111,46 @@ pub fn evaluate(args: &EvalArgs) -> Result<EvalReport> {
     for s in &samples {
         info.check_fits(&s.bundle, &s.path)?;
     }
-    if args.turn {
+    if let Some(turn) = args.turn {
         use rand::{Rng, SeedableRng};
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(args.turn_seed);
         for s in &mut samples {
+            if turn == Turn::Axes {
+                let up = Up::ALL[rng.random_range(0..Up::ALL.len())];
+                crate::augment::rotate(&mut s.bundle, &up.to_y_up());
+            }
             let angle = rng.random_range(0.0..std::f64::consts::TAU);
             crate::augment::turn_about_up(&mut s.bundle, angle);
+        }
+    }
+    if let Some(up) = args.up.fixed().filter(|u| *u != Up::PosY) {
+        for s in &mut samples {
+            crate::augment::rotate(&mut s.bundle, &up.to_y_up());
         }
     }
     let attention = args.attention.unwrap_or(info.attention);
     let bundles: Vec<&Bundle> = samples.iter().map(|s| &s.bundle).collect();
     let t0 = std::time::Instant::now();
-    let scores = score(
-        &loaded.model,
-        &bundles,
-        args.batch_size,
-        attention,
-        &device,
-        &workers,
-    )?;
+    let (scores, found) = if args.up == UpAxis::Auto {
+        score_auto_up(
+            &loaded.model,
+            &bundles,
+            args.batch_size,
+            attention,
+            &device,
+            &workers,
+        )?
+    } else {
+        let s = score(
+            &loaded.model,
+            &bundles,
+            args.batch_size,
+            attention,
+            &device,
+            &workers,
+        )?;
+        (s, Vec::new())
+    };
     let secs = t0.elapsed().as_secs_f64();
 
     let mut all = scores.metrics;
@@ -151,6 +191,7 @@ pub fn evaluate(args: &EvalArgs) -> Result<EvalReport> {
             face_accuracy: (one.faces > 0).then_some(one.face_accuracy),
             loss: out.loss,
             soft_edge_accuracy: soft_acc,
+            up: found.get(out.index).map(|u| u.name()),
         });
     }
     Ok(EvalReport {
@@ -268,6 +309,8 @@ pub struct Scored {
     pub predicted: Vec<u32>,
     /// Area-weighted cross-entropy; `None` for a mesh without labels.
     pub loss: Option<f64>,
+    /// [`crate::orient::confidence`] of the labelling.
+    pub confidence: f64,
 }
 
 /// What [`score`] finds over a set of meshes.
@@ -303,7 +346,8 @@ pub fn score(
         chunks.len(),
         |c| score_chunk(model, chunks[c], attention, device),
         |c, rows| {
-            for (j, (predicted, loss)) in rows.into_iter().enumerate() {
+            for (j, row) in rows.into_iter().enumerate() {
+                let (predicted, loss, confidence) = row;
                 let index = c * micro + j;
                 let b = bundles[index];
                 let f = b.num_faces();
@@ -320,6 +364,7 @@ pub fn score(
                     index,
                     predicted,
                     loss,
+                    confidence,
                 });
             }
             Ok(())
@@ -329,22 +374,104 @@ pub fn score(
     Ok(scores)
 }
 
-/// (predicted rows, loss of a labelled mesh) of one forward pass.
+/// (predicted rows, loss of a labelled mesh, confidence) of one forward pass.
 fn score_chunk(
     model: &MeT,
     chunk: &[&Bundle],
     attention: Attention,
     device: &Device,
-) -> Result<Vec<(Vec<u32>, Option<f64>)>> {
+) -> Result<Vec<(Vec<u32>, Option<f64>, f64)>> {
     let input = Batch::from_bundles(chunk, device)?;
     let logits = model.forward(&input, attention, false)?.detach();
     let targets = crate::data::targets(chunk, device)?;
     let losses = crate::data::weighted_cross_entropy(&logits, &targets)?.to_vec1::<f32>()?;
     let rows = crate::data::argmax_rows(&logits)?;
+    // best: [B, N] largest class probability of each row
+    let best = candle_nn::ops::softmax_last_dim(&logits)?
+        .max(candle_core::D::Minus1)?
+        .to_vec2::<f32>()?;
     Ok(rows
         .into_iter()
         .zip(chunk)
         .zip(losses)
-        .map(|((row, b), l)| (row, b.has_labels().then_some(l as f64)))
+        .zip(best)
+        .map(|(((row, b), l), p)| {
+            let f = b.num_faces();
+            let conf = weighted_mean(&p[..f], &b.area[..f]);
+            (row, b.has_labels().then_some(l as f64), conf)
+        })
         .collect())
+}
+
+/// The `weights`-weighted mean of `values` (0 without weight).
+fn weighted_mean(values: &[f32], weights: &[f32]) -> f64 {
+    let total: f64 = weights.iter().map(|&w| w as f64).sum();
+    let sum: f64 = values
+        .iter()
+        .zip(weights)
+        .map(|(&v, &w)| v as f64 * w as f64)
+        .sum();
+    if total > 0.0 {
+        sum / total
+    } else {
+        0.0
+    }
+}
+
+/// [`score`] with `--up auto`: every mesh scored with each of the six signed axes turned to
+/// up, keeping per mesh the most confident; returns the scores and the axis kept per mesh.
+pub fn score_auto_up(
+    model: &MeT,
+    bundles: &[&Bundle],
+    micro: usize,
+    attention: Attention,
+    device: &Device,
+    workers: &Workers,
+) -> Result<(Scores, Vec<Up>)> {
+    let mut tries = Vec::with_capacity(Up::ALL.len());
+    for up in Up::ALL {
+        let turned: Vec<Bundle> = bundles
+            .iter()
+            .map(|b| {
+                let mut b = (*b).clone();
+                crate::augment::rotate(&mut b, &up.to_y_up());
+                b
+            })
+            .collect();
+        let refs: Vec<&Bundle> = turned.iter().collect();
+        tries.push(score(model, &refs, micro, attention, device, workers)?.per_mesh);
+    }
+    let mut scores = Scores {
+        per_mesh: Vec::with_capacity(bundles.len()),
+        metrics: Metrics::new(model.config().num_classes),
+        loss: None,
+    };
+    let (mut loss_sum, mut loss_n, mut found) = (0.0, 0usize, Vec::new());
+    for (i, b) in bundles.iter().enumerate() {
+        let conf: Vec<f64> = tries.iter().map(|t| t[i].confidence).collect();
+        let k = crate::orient::most_confident(&conf);
+        let out = std::mem::replace(
+            &mut tries[k][i],
+            Scored {
+                index: i,
+                predicted: Vec::new(),
+                loss: None,
+                confidence: 0.0,
+            },
+        );
+        let f = b.num_faces();
+        scores.metrics.add(&MeshPrediction {
+            labels: &b.labels[..f],
+            predicted: &out.predicted[..f],
+            area: &b.area[..f],
+        });
+        if let Some(l) = out.loss {
+            loss_sum += l;
+            loss_n += 1;
+        }
+        found.push(Up::ALL[k]);
+        scores.per_mesh.push(out);
+    }
+    scores.loss = (loss_n > 0).then(|| loss_sum / loss_n as f64);
+    Ok((scores, found))
 }

@@ -25,6 +25,7 @@ pub mod limits;
 pub mod mesh;
 pub mod metrics;
 pub mod model;
+pub mod orient;
 pub mod output;
 pub mod parallel;
 pub mod plot;

@@ -15,6 +15,8 @@ use crate::device::DeviceArg;
 use crate::error::{Error, Result};
 use crate::mesh::InputMesh;
 use crate::model::{Attention, Batch};
+use crate::orient::Up;
+pub use crate::orient::UpAxis;
 use crate::output::{self, txt::TextFormat, ColorMode, Labelled, LegendEntry};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -31,7 +33,9 @@ pub struct PredictArgs {
     #[arg(long, default_value = crate::builtin::DEFAULT_MODEL)]
     pub model: String,
     /// The up axis of the mesh file: z turns a Z-up file (most STL/CAD exports) to the y-up
-    /// frame the built-in models were trained in before labelling it.
+    /// frame the built-in models were trained in before labelling it; auto labels the mesh
+    /// with each of the six signed axes as up and keeps the one the model is most sure of
+    /// (six forward passes; labels.json names the axis it chose).
     #[arg(long, value_enum, default_value_t)]
     pub up: UpAxis,
     /// One mesh: where to write labels.json (one 0-based label per input face, the class
@@ -73,28 +77,16 @@ pub struct PredictArgs {
     pub jobs: Option<usize>,
 }
 
-/// `--up`: which axis of the file points up.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
-pub enum UpAxis {
-    /// y up (OBJ/glTF convention, the MeshCNN data sets).
-    #[default]
-    Y,
-    /// z up (most STL and CAD exports).
-    Z,
-}
-
-impl UpAxis {
-    /// The mesh turned so that its up axis is y: z-up (x, y, z) -> (x, z, -y), a rotation of
-    /// -90 degrees about x (no mirror, so face orientation and normals stay right).
-    pub fn to_y_up(self, mesh: &InputMesh) -> InputMesh {
-        let mut out = mesh.clone();
-        if self == UpAxis::Z {
-            for v in &mut out.vertices {
-                *v = [v[0], v[2], -v[1]];
-            }
+/// `mesh` turned so that its `up` axis is y: z-up (x, y, z) -> (x, z, -y), a rotation of -90
+/// degrees about x (no mirror, so face orientation and normals stay right).
+pub fn turn_to_y_up(mesh: &InputMesh, up: Up) -> InputMesh {
+    let mut out = mesh.clone();
+    if up != Up::PosY {
+        for v in &mut out.vertices {
+            *v = up.apply(*v);
         }
-        out
     }
+    out
 }
 
 fn mesh_name(path: &Path) -> String {
@@ -115,6 +107,9 @@ pub struct Labels {
     /// probabilities: [input faces][classes], when asked for.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub probabilities: Option<Vec<Vec<f32>>>,
+    /// The file's axis that `--up auto` found pointing up ("+y", "-z", ...).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub up: Option<String>,
 }
 
 /// A loaded model and the settings every mesh is labelled with.
@@ -159,7 +154,7 @@ impl Predictor {
     pub fn predict_mesh(&self, input: InputMesh, path: &Path) -> Result<(Labels, InputMesh)> {
         let info = &self.loaded.info;
         let mut prepared = crate::prep::prepare_mesh(
-            self.up.to_y_up(&input),
+            turn_to_y_up(&input, self.up.fixed().unwrap_or(Up::PosY)),
             None,
             &info.prep,
             path,
@@ -171,12 +166,20 @@ impl Predictor {
         let bundle = &prepared.bundle;
         info.check_fits(bundle, path)?;
         let attention = self.attention.unwrap_or(info.attention);
-        let probs = face_probabilities(&self.loaded.model, bundle, attention, &self.device)?;
+        let model = &self.loaded.model;
+        let (probs, found) = match self.up {
+            UpAxis::Auto => most_confident_up(model, bundle, attention, &self.device)?,
+            _ => (
+                face_probabilities(model, &[bundle], attention, &self.device)?.remove(0),
+                None,
+            ),
+        };
         let labels = input_labels(&probs, &prepared, path, self.probabilities)?;
         Ok((
             Labels {
                 legend: output::legend(&info.classes),
                 classes: info.classes.clone(),
+                up: found.map(|u| u.name().to_string()),
                 ..labels
             },
             prepared.input,
@@ -237,20 +240,48 @@ fn input_labels(
         classes: Vec::new(),
         legend: Vec::new(),
         probabilities,
+        up: None,
     })
 }
 
-/// probabilities: [N][C] softmax of the model's logits for one bundle.
+/// probabilities: [bundles][N][C] softmax of the model's logits, one forward pass.
 fn face_probabilities(
+    model: &crate::model::MeT,
+    bundles: &[&Bundle],
+    attention: Attention,
+    device: &candle_core::Device,
+) -> Result<Vec<Vec<Vec<f32>>>> {
+    let batch = Batch::from_bundles(bundles, device)?;
+    let logits = model.forward(&batch, attention, false)?.detach();
+    let probs = candle_nn::ops::softmax_last_dim(&logits)?;
+    Ok(probs.to_vec3::<f32>()?)
+}
+
+/// `--up auto`: the probabilities ([N][C]) of `bundle` turned to each candidate up axis, in
+/// one batch, and the axis whose labelling the model is most confident of.
+fn most_confident_up(
     model: &crate::model::MeT,
     bundle: &Bundle,
     attention: Attention,
     device: &candle_core::Device,
-) -> Result<Vec<Vec<f32>>> {
-    let batch = Batch::from_bundles(&[bundle], device)?;
-    let logits = model.forward(&batch, attention, false)?.detach();
-    let probs = candle_nn::ops::softmax_last_dim(&logits.squeeze(0)?)?;
-    Ok(probs.to_vec2::<f32>()?)
+) -> Result<(Vec<Vec<f32>>, Option<Up>)> {
+    let turned: Vec<Bundle> = Up::ALL
+        .iter()
+        .map(|u| {
+            let mut b = bundle.clone();
+            crate::augment::rotate(&mut b, &u.to_y_up());
+            b
+        })
+        .collect();
+    let refs: Vec<&Bundle> = turned.iter().collect();
+    let mut probs = face_probabilities(model, &refs, attention, device)?;
+    let f = bundle.num_faces();
+    let scores: Vec<f64> = probs
+        .iter()
+        .map(|p| crate::orient::confidence(&p[..f], &bundle.area[..f]))
+        .collect();
+    let best = crate::orient::most_confident(&scores);
+    Ok((probs.swap_remove(best), Some(Up::ALL[best])))
 }
 
 /// The files written for one mesh.
@@ -345,8 +376,12 @@ pub fn write_outputs(
         written.push(p.clone());
     }
     if let Some(p) = &t.png {
-        // The views assume y up; turn a z-up file for the picture only.
-        let upright = up.to_y_up(input);
+        // The views assume y up; turn the file for the picture only.
+        let found = labels
+            .up
+            .as_deref()
+            .and_then(|n| Up::ALL.into_iter().find(|u| u.name() == n));
+        let upright = turn_to_y_up(input, found.or(up.fixed()).unwrap_or(Up::PosY));
         let m = Labelled {
             mesh: &upright,
             ..m

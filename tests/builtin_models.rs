@@ -223,6 +223,135 @@ fn z_up_file_turned_by_up_z_gets_the_y_up_labels() {
     );
 }
 
+/// `met eval --turn axes` (each mesh to a random signed axis as up) with `--up auto` gives
+/// the vases model back its unturned scores, and names the axis it took per mesh.
+#[test]
+fn eval_up_auto_undoes_turn_axes() {
+    let tmp = tempfile::tempdir().unwrap();
+    let data = prep("coseg_vases", tmp.path());
+    let d = data.to_str().unwrap();
+    let plain: serde_json::Value =
+        serde_json::from_str(&ok(&["eval", "--model", "vases", "--data", d])).unwrap();
+    let turned: serde_json::Value = serde_json::from_str(&ok(&[
+        "eval",
+        "--model",
+        "vases",
+        "--data",
+        d,
+        "--turn",
+        "axes",
+        "--turn-seed",
+        "0",
+    ]))
+    .unwrap();
+    let auto: serde_json::Value = serde_json::from_str(&ok(&[
+        "eval",
+        "--model",
+        "vases",
+        "--data",
+        d,
+        "--turn",
+        "axes",
+        "--turn-seed",
+        "0",
+        "--up",
+        "auto",
+    ]))
+    .unwrap();
+    let acc = |r: &serde_json::Value| r["area_accuracy"].as_f64().unwrap();
+    assert!(
+        acc(&turned) < acc(&plain) - 0.1,
+        "turned {} plain {}",
+        acc(&turned),
+        acc(&plain)
+    );
+    assert!(
+        (acc(&auto) - acc(&plain)).abs() < 0.01,
+        "auto {} plain {}",
+        acc(&auto),
+        acc(&plain)
+    );
+    for m in auto["per_mesh"].as_array().unwrap() {
+        assert!(m["up"].as_str().is_some_and(|u| u.len() == 2), "{m}");
+    }
+}
+
+/// `mesh` (y up) written with its up direction along file axis `up` ("+x", "-z", ...): the
+/// inverse of met's rotation to y up, so `--up auto` must name `up`.
+fn write_with_up(mesh: &Path, up: &str, out: &Path) {
+    let text = std::fs::read_to_string(mesh).unwrap();
+    let turned: String = text
+        .lines()
+        .map(|l| match l.strip_prefix("v ") {
+            Some(rest) => {
+                let v: Vec<f64> = rest
+                    .split_whitespace()
+                    .map(|x| x.parse().unwrap())
+                    .collect();
+                let (x, y, z) = (v[0], v[1], v[2]);
+                let w = match up {
+                    "+y" => [x, y, z],
+                    "-y" => [x, -y, -z],
+                    "+x" => [y, -x, z],
+                    "-x" => [-y, x, z],
+                    "+z" => [x, -z, y],
+                    "-z" => [x, z, -y],
+                    _ => unreachable!(),
+                };
+                format!("v {} {} {}\n", w[0], w[1], w[2])
+            }
+            None => format!("{l}\n"),
+        })
+        .collect();
+    std::fs::write(out, turned).unwrap();
+}
+
+#[test]
+fn up_auto_finds_the_up_axis_of_a_vase_and_an_alien() {
+    let tmp = tempfile::tempdir().unwrap();
+    for (model, set) in [("vases", "coseg_vases"), ("aliens", "coseg_aliens")] {
+        let dir = root().join("fixtures/meshcnn").join(set).join("test");
+        let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .collect();
+        files.sort();
+        let mesh = &files[0];
+        let predict = |m: &Path, up: &str| -> serde_json::Value {
+            let out = tmp.path().join("l.json");
+            ok(&[
+                "predict",
+                m.to_str().unwrap(),
+                "--model",
+                model,
+                "--up",
+                up,
+                "-o",
+                out.to_str().unwrap(),
+            ]);
+            serde_json::from_slice(&std::fs::read(&out).unwrap()).unwrap()
+        };
+        let upright = predict(mesh, "y");
+        assert!(upright.get("up").is_none(), "only --up auto names the axis");
+        for up in ["+y", "-y", "+x", "-x", "+z", "-z"] {
+            let turned = tmp.path().join(format!("turned{up}.obj"));
+            write_with_up(mesh, up, &turned);
+            let found = predict(&turned, "auto");
+            assert_eq!(found["up"], up, "{model} {}", mesh.display());
+            let (a, b) = (
+                upright["labels"].as_array().unwrap(),
+                found["labels"].as_array().unwrap(),
+            );
+            let same = a.iter().zip(b).filter(|(x, y)| x == y).count();
+            assert!(
+                same as f64 >= 0.99 * a.len() as f64,
+                "{model} {up}: {same} of {}",
+                a.len()
+            );
+        }
+    }
+}
+
 #[test]
 fn unknown_model_name_lists_the_builtins() {
     let tmp = tempfile::tempdir().unwrap();

@@ -1,0 +1,134 @@
+//! Which way is up. A mesh file may use any signed coordinate axis as up (OBJ/glTF y, STL/CAD
+//! z, some scanners x, or a model upside down); the built-in models were trained y-up.
+//! [`Up`] names the six and turns each to +y; `--up auto` ([`most_confident`]) labels a mesh
+//! in all six and keeps the orientation the model is most sure of: an upright model labels an
+//! upside-down or lying body with much flatter probabilities than the upright one.
+
+/// Rotations (row-major, det +1: no mirror) that turn each signed axis to +y, in the order
+/// [`Up::ALL`] lists them. `--rotate axes` draws from this table by index, so its order is
+/// part of every run's random stream: do not reorder.
+pub const TO_Y_UP: [[[f32; 3]; 3]; 6] = [
+    [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+    [[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]],
+    [[0.0, 1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, 1.0]],
+    [[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]],
+    [[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]],
+    [[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]],
+];
+
+/// A signed coordinate axis of a mesh file that points up.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Up {
+    PosY,
+    NegY,
+    NegX,
+    PosX,
+    NegZ,
+    PosZ,
+}
+
+impl Up {
+    /// Every candidate; +y first, so that a tie keeps the file's own frame.
+    pub const ALL: [Up; 6] = [Up::PosY, Up::NegY, Up::NegX, Up::PosX, Up::NegZ, Up::PosZ];
+
+    /// The rotation that turns this axis to +y: v -> R v.
+    pub fn to_y_up(self) -> [[f32; 3]; 3] {
+        TO_Y_UP[self as usize]
+    }
+
+    /// "+y", "-z", ...
+    pub fn name(self) -> &'static str {
+        ["+y", "-y", "-x", "+x", "-z", "+z"][self as usize]
+    }
+
+    /// `v` turned so that this axis points along +y.
+    pub fn apply(self, v: [f64; 3]) -> [f64; 3] {
+        let r = self.to_y_up().map(|row| row.map(f64::from));
+        [0, 1, 2].map(|i| r[i][0] * v[0] + r[i][1] * v[1] + r[i][2] * v[2])
+    }
+}
+
+/// `--up`: which axis of the file points up.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
+pub enum UpAxis {
+    /// y up (OBJ/glTF convention, the MeshCNN data sets).
+    #[default]
+    Y,
+    /// z up (most STL and CAD exports).
+    Z,
+    /// Unknown: try +y, -y, +x, -x, +z and -z, keep the most confident labelling.
+    Auto,
+}
+
+impl UpAxis {
+    /// The axis this names; `None` for auto.
+    pub fn fixed(self) -> Option<Up> {
+        match self {
+            UpAxis::Y => Some(Up::PosY),
+            UpAxis::Z => Some(Up::PosZ),
+            UpAxis::Auto => None,
+        }
+    }
+}
+
+/// How sure a model is of a mesh's labels: the area-weighted mean, over the real faces, of
+/// each face's largest class probability (1: every face certain; 1/C: no idea).
+/// probs: [faces][classes]; area: [faces].
+pub fn confidence(probs: &[Vec<f32>], area: &[f32]) -> f64 {
+    let (mut sum, mut total) = (0.0f64, 0.0f64);
+    for (p, &a) in probs.iter().zip(area) {
+        let best = p.iter().copied().fold(0.0f32, f32::max);
+        sum += best as f64 * a as f64;
+        total += a as f64;
+    }
+    if total > 0.0 {
+        sum / total
+    } else {
+        0.0
+    }
+}
+
+/// The index of the most confident of `scores` (the first on a tie).
+pub fn most_confident(scores: &[f64]) -> usize {
+    let mut best = 0;
+    for (i, &s) in scores.iter().enumerate() {
+        if s > scores[best] {
+            best = i;
+        }
+    }
+    best
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn each_axis_turns_to_plus_y_without_a_mirror() {
+        let axis = |u: Up| match u {
+            Up::PosY => [0.0, 1.0, 0.0],
+            Up::NegY => [0.0, -1.0, 0.0],
+            Up::PosX => [1.0, 0.0, 0.0],
+            Up::NegX => [-1.0, 0.0, 0.0],
+            Up::PosZ => [0.0, 0.0, 1.0],
+            Up::NegZ => [0.0, 0.0, -1.0],
+        };
+        for u in Up::ALL {
+            assert_eq!(u.apply(axis(u)), [0.0, 1.0, 0.0], "{}", u.name());
+            let r = u.to_y_up();
+            let det = r[0][0] * (r[1][1] * r[2][2] - r[1][2] * r[2][1])
+                - r[0][1] * (r[1][0] * r[2][2] - r[1][2] * r[2][0])
+                + r[0][2] * (r[1][0] * r[2][1] - r[1][1] * r[2][0]);
+            assert_eq!(det, 1.0, "{}", u.name());
+        }
+    }
+
+    #[test]
+    fn confidence_weights_faces_by_area() {
+        let probs = vec![vec![1.0, 0.0], vec![0.5, 0.5]];
+        assert!((confidence(&probs, &[1.0, 1.0]) - 0.75).abs() < 1e-12);
+        assert!((confidence(&probs, &[3.0, 1.0]) - 0.875).abs() < 1e-12);
+        assert_eq!(confidence(&probs, &[0.0, 0.0]), 0.0);
+        assert_eq!(most_confident(&[0.5, 0.9, 0.9, 0.1]), 1);
+    }
+}
