@@ -64,6 +64,10 @@ pub struct AugmentSettings {
     pub translate: f32,
     pub rotate: Rotation,
     pub flip_eigenvectors: bool,
+    /// After the rest, each axis scaled by its own factor, uniform in [1 - stretch,
+    /// 1 + stretch] (0: none): other body and object proportions than the data set's.
+    #[serde(default)]
+    pub stretch: f32,
 }
 
 impl Default for AugmentSettings {
@@ -74,6 +78,7 @@ impl Default for AugmentSettings {
             translate: 0.1,
             rotate: Rotation::default(),
             flip_eigenvectors: true,
+            stretch: 0.0,
         }
     }
 }
@@ -86,6 +91,7 @@ impl AugmentSettings {
             && self.max_scale == 1.0
             && self.translate == 0.0
             && !self.flip_eigenvectors
+            && self.stretch == 0.0
     }
 }
 
@@ -169,6 +175,30 @@ pub fn augment(bundle: &mut Bundle, settings: &AugmentSettings, rng: &mut impl R
         })
         .collect();
     transform(bundle, &rot, scale, shift, &signs);
+    // Drawn last, and only when asked for, so that runs without it keep their random stream.
+    if settings.stretch > 0.0 {
+        let s = settings.stretch;
+        stretch(bundle, [0; 3].map(|_| rng.random_range(1.0 - s..=1.0 + s)));
+    }
+}
+
+/// v -> (f0 vx, f1 vy, f2 vz) for every vertex of the real rows; the normal of the stretched
+/// triangle is (nx / f0, ny / f1, nz / f2), normalised.
+pub fn stretch(bundle: &mut Bundle, factors: [f32; 3]) {
+    let d = bundle.feature_dim();
+    let f = bundle.meta.num_faces.min(bundle.n);
+    for row in bundle.features.chunks_exact_mut(d).take(f) {
+        for v in 0..3 {
+            for k in 0..3 {
+                row[3 * v + k] *= factors[k];
+            }
+        }
+        let n = [0, 1, 2].map(|k| row[9 + k] / factors[k]);
+        let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
+        if len > 0.0 {
+            row[9..12].copy_from_slice(&n.map(|x| x / len));
+        }
+    }
 }
 
 /// Turn the real feature rows of `bundle` by `angle` radians about the up axis (y): the check
@@ -311,6 +341,7 @@ mod tests {
             max_scale: 1.0,
             translate: 0.0,
             flip_eigenvectors: false,
+            stretch: 0.0,
         };
         let mut turned = 0;
         for _ in 0..20 {

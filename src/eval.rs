@@ -48,6 +48,10 @@ pub struct EvalArgs {
     /// Seed of the --turn angles (mesh i of the split gets the i-th angle).
     #[arg(long, default_value_t = 0)]
     pub turn_seed: u64,
+    /// Label each mesh as the mean of the model's class probabilities over this many headings
+    /// about the up axis (0, 360/K, 2 x 360/K, ... degrees): K forward passes per mesh.
+    #[arg(long, default_value_t = 1, value_name = "K")]
+    pub headings: usize,
     /// Also draw the confusion matrix (rows: truth, columns: predicted) as a PNG (or .svg).
     #[arg(long, value_name = "FILE")]
     pub confusion_png: Option<PathBuf>,
@@ -101,6 +105,7 @@ pub fn evaluate(args: &EvalArgs) -> Result<EvalReport> {
     if args.batch_size == 0 {
         return Err(Error::invalid("--batch-size must be at least 1"));
     }
+    check_headings(args.headings)?;
     let device = args.device.device()?;
     let workers = Workers::new(args.jobs, &device)?;
     let loaded = crate::builtin::load_model(&args.model, &device)?;
@@ -131,24 +136,15 @@ pub fn evaluate(args: &EvalArgs) -> Result<EvalReport> {
     let attention = args.attention.unwrap_or(info.attention);
     let bundles: Vec<&Bundle> = samples.iter().map(|s| &s.bundle).collect();
     let t0 = std::time::Instant::now();
+    let how = Scoring {
+        micro: args.batch_size,
+        attention,
+        headings: args.headings,
+    };
     let (scores, found) = if args.up == UpAxis::Auto {
-        score_auto_up(
-            &loaded.model,
-            &bundles,
-            args.batch_size,
-            attention,
-            &device,
-            &workers,
-        )?
+        score_auto_up(&loaded.model, &bundles, &how, &device, &workers)?
     } else {
-        let s = score(
-            &loaded.model,
-            &bundles,
-            args.batch_size,
-            attention,
-            &device,
-            &workers,
-        )?;
+        let s = score_with(&loaded.model, &bundles, &how, &device, &workers)?;
         (s, Vec::new())
     };
     let secs = t0.elapsed().as_secs_f64();
@@ -323,8 +319,31 @@ pub struct Scores {
     pub loss: Option<f64>,
 }
 
+/// The most `--headings` accepted: each is a forward pass of every mesh.
+pub const MAX_HEADINGS: usize = 64;
+
+/// Refuse a `--headings` of 0 or over [`MAX_HEADINGS`].
+pub fn check_headings(k: usize) -> Result<()> {
+    if k == 0 || k > MAX_HEADINGS {
+        return Err(Error::invalid(format!(
+            "--headings {k}: give 1 to {MAX_HEADINGS} headings"
+        )));
+    }
+    Ok(())
+}
+
+/// How [`score_with`] runs the model.
+#[derive(Debug, Clone, Copy)]
+pub struct Scoring {
+    /// Meshes per forward pass.
+    pub micro: usize,
+    pub attention: Attention,
+    /// Headings about the up axis whose class probabilities are averaged (1: as given).
+    pub headings: usize,
+}
+
 /// Run `model` in eval mode over `bundles`: `micro` meshes per forward pass, the passes spread
-/// over `workers`. Used by `met eval` and by the validation of `met train`.
+/// over `workers`. Used by the validation of `met train`.
 pub fn score(
     model: &MeT,
     bundles: &[&Bundle],
@@ -333,7 +352,23 @@ pub fn score(
     device: &Device,
     workers: &Workers,
 ) -> Result<Scores> {
-    let micro = micro.max(1);
+    let how = Scoring {
+        micro,
+        attention,
+        headings: 1,
+    };
+    score_with(model, bundles, &how, device, workers)
+}
+
+/// [`score`] with every setting of `met eval`.
+pub fn score_with(
+    model: &MeT,
+    bundles: &[&Bundle],
+    how: &Scoring,
+    device: &Device,
+    workers: &Workers,
+) -> Result<Scores> {
+    let micro = how.micro.max(1);
     let chunks: Vec<&[&Bundle]> = bundles.chunks(micro).collect();
     let num_classes = model.config().num_classes;
     let mut scores = Scores {
@@ -344,7 +379,7 @@ pub fn score(
     let (mut loss_sum, mut loss_n) = (0.0, 0usize);
     workers.ordered(
         chunks.len(),
-        |c| score_chunk(model, chunks[c], attention, device),
+        |c| score_chunk(model, chunks[c], how, device),
         |c, rows| {
             for (j, row) in rows.into_iter().enumerate() {
                 let (predicted, loss, confidence) = row;
@@ -374,15 +409,53 @@ pub fn score(
     Ok(scores)
 }
 
-/// (predicted rows, loss of a labelled mesh, confidence) of one forward pass.
-fn score_chunk(
+/// logits: [B, N, C] of `chunk`; with several headings, the log of the class probabilities
+/// averaged over the headings (a logit whose softmax is that mean).
+pub fn chunk_logits(
     model: &MeT,
     chunk: &[&Bundle],
     attention: Attention,
+    headings: usize,
+    device: &Device,
+) -> Result<candle_core::Tensor> {
+    if headings <= 1 {
+        let input = Batch::from_bundles(chunk, device)?;
+        return Ok(model.forward(&input, attention, false)?.detach());
+    }
+    let mut sum: Option<candle_core::Tensor> = None;
+    for k in 0..headings {
+        let angle = std::f64::consts::TAU * k as f64 / headings as f64;
+        let turned: Vec<Bundle> = chunk
+            .iter()
+            .map(|b| {
+                let mut b = (*b).clone();
+                crate::augment::turn_about_up(&mut b, angle);
+                b
+            })
+            .collect();
+        let refs: Vec<&Bundle> = turned.iter().collect();
+        let logits = model.forward(&Batch::from_bundles(&refs, device)?, attention, false)?;
+        let p = candle_nn::ops::softmax_last_dim(&logits.detach())?;
+        sum = Some(match sum {
+            None => p,
+            Some(s) => (s + p)?,
+        });
+    }
+    let mean = sum
+        .expect("headings > 1")
+        .affine(1.0 / headings as f64, 0.0)?;
+    // A probability that underflowed to 0 would give an infinite loss.
+    Ok(mean.maximum(1e-30f64)?.log()?)
+}
+
+/// (predicted rows, loss of a labelled mesh, confidence) of one chunk.
+fn score_chunk(
+    model: &MeT,
+    chunk: &[&Bundle],
+    how: &Scoring,
     device: &Device,
 ) -> Result<Vec<(Vec<u32>, Option<f64>, f64)>> {
-    let input = Batch::from_bundles(chunk, device)?;
-    let logits = model.forward(&input, attention, false)?.detach();
+    let logits = chunk_logits(model, chunk, how.attention, how.headings, device)?;
     let targets = crate::data::targets(chunk, device)?;
     let losses = crate::data::weighted_cross_entropy(&logits, &targets)?.to_vec1::<f32>()?;
     let rows = crate::data::argmax_rows(&logits)?;
@@ -423,8 +496,7 @@ fn weighted_mean(values: &[f32], weights: &[f32]) -> f64 {
 pub fn score_auto_up(
     model: &MeT,
     bundles: &[&Bundle],
-    micro: usize,
-    attention: Attention,
+    how: &Scoring,
     device: &Device,
     workers: &Workers,
 ) -> Result<(Scores, Vec<Up>)> {
@@ -439,7 +511,7 @@ pub fn score_auto_up(
             })
             .collect();
         let refs: Vec<&Bundle> = turned.iter().collect();
-        tries.push(score(model, &refs, micro, attention, device, workers)?.per_mesh);
+        tries.push(score_with(model, &refs, how, device, workers)?.per_mesh);
     }
     let mut scores = Scores {
         per_mesh: Vec::with_capacity(bundles.len()),

@@ -162,6 +162,15 @@ fn augmentation_keeps_normals_and_eigenvector_columns() {
         };
         augment(&mut b, &settings, &mut rng);
         check(&b);
+        // With --stretch the normals still follow the (now sheared) faces.
+        let mut stretched = orig.clone();
+        let with_stretch = AugmentSettings {
+            stretch: 0.3,
+            ..settings
+        };
+        let mut rng2 = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        augment(&mut stretched, &with_stretch, &mut rng2);
+        check(&stretched);
         for e in 12..d {
             let col = |x: &Bundle| -> Vec<f32> {
                 x.features
@@ -185,4 +194,44 @@ fn augmentation_keeps_normals_and_eigenvector_columns() {
         (1..64).contains(&flipped),
         "{flipped} of 64 columns flipped"
     );
+}
+
+/// `--stretch` scales each axis by its own factor: the bounding box's proportions change.
+#[test]
+fn stretch_changes_proportions_within_its_range() {
+    let orig = chair();
+    let extent = |b: &Bundle| -> [f64; 3] {
+        let c = corners(b);
+        [0, 1, 2].map(|k| {
+            let vals = c.iter().flat_map(|f| f.iter().map(move |p| p[k] as f64));
+            let (lo, hi) = vals.fold((f64::MAX, f64::MIN), |(l, h), x| (l.min(x), h.max(x)));
+            hi - lo
+        })
+    };
+    let e0 = extent(&orig);
+    let settings = AugmentSettings {
+        rotate: Rotation::None,
+        min_scale: 1.0,
+        max_scale: 1.0,
+        translate: 0.0,
+        flip_eigenvectors: false,
+        stretch: 0.2,
+    };
+    let mut spread = 0.0f64;
+    for seed in 0..6 {
+        let mut b = orig.clone();
+        augment(
+            &mut b,
+            &settings,
+            &mut rand_chacha::ChaCha8Rng::seed_from_u64(seed),
+        );
+        let e = extent(&b);
+        let f = [0, 1, 2].map(|k| e[k] / e0[k]);
+        for x in f {
+            assert!((0.8 - 1e-4..=1.2 + 1e-4).contains(&x), "factor {x}");
+        }
+        spread = spread
+            .max(f.iter().cloned().fold(0.0, f64::max) - f.iter().cloned().fold(9.0, f64::min));
+    }
+    assert!(spread > 0.05, "axes scaled alike: {spread}");
 }

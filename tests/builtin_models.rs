@@ -276,6 +276,33 @@ fn eval_up_auto_undoes_turn_axes() {
     }
 }
 
+/// `met eval --headings K` averages the class probabilities over K headings: a model trained
+/// for any heading scores about as well; 0 headings is refused in one line.
+#[test]
+fn eval_headings_averages_turned_passes() {
+    let tmp = tempfile::tempdir().unwrap();
+    let data = prep("coseg_vases", tmp.path());
+    let d = data.to_str().unwrap();
+    let acc = |extra: &[&str]| -> f64 {
+        let mut args = vec!["eval", "--model", "vases", "--data", d];
+        args.extend_from_slice(extra);
+        let r: serde_json::Value = serde_json::from_str(&ok(&args)).unwrap();
+        r["area_accuracy"].as_f64().unwrap()
+    };
+    let (one, four) = (acc(&[]), acc(&["--headings", "4"]));
+    assert!(
+        (one - four).abs() < 0.02,
+        "1 heading {one}, 4 headings {four}"
+    );
+    let r = met(&["eval", "--model", "vases", "--data", d, "--headings", "0"]);
+    assert!(!r.status.success());
+    let err = String::from_utf8(r.stderr).unwrap();
+    assert!(
+        err.contains("--headings 0") && err.trim().lines().count() == 1,
+        "{err}"
+    );
+}
+
 /// `mesh` (y up) written with its up direction along file axis `up` ("+x", "-z", ...): the
 /// inverse of met's rotation to y up, so `--up auto` must name `up`.
 fn write_with_up(mesh: &Path, up: &str, out: &Path) {

@@ -101,6 +101,11 @@ pub struct TrainArgs {
     /// No random translation (default: each coordinate uniform in [-0.1, 0.1]).
     #[arg(long)]
     pub no_translate: bool,
+    /// Random anisotropic scaling: each axis scaled by its own factor in [1 - S, 1 + S]
+    /// (default 0: none), for data whose shapes come in other proportions than the training
+    /// set's (e.g. people of other builds).
+    #[arg(long, default_value_t = 0.0, value_name = "S", value_parser = parse_stretch)]
+    pub stretch: f32,
     /// Keep the sign of every eigenvector column (default: each flipped with probability 1/2).
     #[arg(long)]
     pub no_eigen_flip: bool,
@@ -127,8 +132,19 @@ impl TrainArgs {
             max_scale: if self.no_scale { 1.0 } else { d.max_scale },
             translate: if self.no_translate { 0.0 } else { d.translate },
             flip_eigenvectors: !self.no_eigen_flip,
+            stretch: self.stretch,
         };
         (!s.is_identity()).then_some(s)
+    }
+}
+
+/// `--stretch`: a factor range that keeps every axis's scale positive.
+fn parse_stretch(s: &str) -> std::result::Result<f32, String> {
+    let v: f32 = s.parse().map_err(|e| format!("{e}"))?;
+    if (0.0..0.9).contains(&v) {
+        Ok(v)
+    } else {
+        Err(format!("{v}: give 0 (none) to below 0.9"))
     }
 }
 
