@@ -38,6 +38,9 @@ struct Args {
     command: String,
     #[arg(long)]
     out: PathBuf,
+    /// The `--up` the model is used with by default (y, z or auto), as its eval ran.
+    #[arg(long)]
+    up: Option<String>,
     /// Prepared data set: its test split checks that the f16 weights label as the f32 ones.
     #[arg(long)]
     data: PathBuf,
@@ -64,6 +67,7 @@ fn main() -> anyhow::Result<()> {
         test_soft_edge_accuracy: eval["soft_edge_accuracy"].as_f64(),
         train_command: a.command,
         f16_label_agreement: None,
+        up: a.up,
     };
     let classes = a
         .classes

@@ -24,6 +24,8 @@ MET=${MET:-target/release/met}
 # dc0dc37 on, products run gemm's AVX-512 kernels where the CPU has them, whose rounding
 # differs: the same commands give slightly different runs there, and on CPUs without AVX-512.
 # The runs marked LONG were trained by met at 71c5927 on this project's AVX-512 machine.
+# The runs marked STRETCH were trained by met at 82fe05e on the same machine (-j 1, three or
+# four runs side by side).
 MET_OLD=${MET_OLD:-$MET}
 export CANDLE_NUM_THREADS=1 RAYON_NUM_THREADS=1
 cargo build --release
@@ -39,9 +41,26 @@ train_old() { # the same with met at fea6c00
 }
 base=(--preset small --lr 5e-4 --batch-size 4 --micro-batch 2 --schedule cosine --seed 0)
 
-for set in coseg_chairs coseg_vases coseg_aliens human_seg; do
+for set in coseg_chairs coseg_vases coseg_aliens; do
   "$MET" prep "$DATA/$set" -o "$WORK/prep/$set"
 done
+
+# human_seg files use several up axes: its FAUST, MIT and Adobe training meshes are y-up, its 71
+# SCAPE training meshes x-up, its SHREC test meshes y-up (12) or z-up (6). The SCAPE training
+# files are turned y-up ((x, y, z) -> (-y, x, z), a rotation: no mirror) in a copy of the set
+# whose other files are links to the originals, so the test split is the original files.
+yup=$WORK/data/human_seg
+mkdir -p "$yup/train"
+for x in test seg sseg classes.txt; do ln -sfn "$(realpath "$DATA/human_seg/$x")" "$yup/$x"; done
+for f in "$DATA"/human_seg/train/*.obj; do
+  name=$(basename "$f")
+  case $name in
+    scape__*) awk '$1 == "v" { y = $3; if (substr(y, 1, 1) == "-") y = substr(y, 2); else y = "-" y
+                               printf "v %s %s %s\n", y, $2, $4; next } { print }' "$f" > "$yup/train/$name" ;;
+    *) ln -sfn "$(realpath "$f")" "$yup/train/$name" ;;
+  esac
+done
+"$MET" prep "$yup" -o "$WORK/prep/human_seg"
 
 # LONG: 80 epochs in one cosine schedule (-j 2, ~11 s an epoch). The built-in model before was
 # an 18-epoch run (98.35% validation, 98.69% test), stopped and resumed twice:
@@ -55,18 +74,23 @@ train coseg_chairs "${base[@]}" --rotate up --epochs 80
 # coseg_vases "${base[@]}" --rotate up --epochs 15`, then `--resume --epochs 25`.
 train coseg_vases "${base[@]}" --rotate up --epochs 150
 
-# LONG: 150 epochs in one cosine schedule. Built-in models before: a 40-epoch run by met at
-# 9795a4b (94.14% validation, 92.34% test; this line with --epochs 40) and an 18-epoch run
-# (90.5% validation, 87.8% test).
-train coseg_aliens "${base[@]}" --rotate up --epochs 150
+# STRETCH: 150 epochs in one cosine schedule with per-axis random scaling (--stretch 0.15),
+# chosen on validation: 97.66% (best epoch 100) against 97.16% (epoch 32) for the same run
+# without it, which was the built-in model before (LONG, 92.72% test; this line without
+# --stretch). Earlier built-ins: a 40-epoch run by met at 9795a4b (94.14% validation, 92.34%
+# test) and an 18-epoch run (90.5% validation, 87.8% test).
+train coseg_aliens "${base[@]}" --rotate up --stretch 0.15 --epochs 150
 
-# human_seg files use several up axes (y, z, SCAPE x): a random signed axis as up plus a
-# heading. (A first run with --rotate so3 reached 76.2% validation after 6 epochs against 86%
-# for this one at the same point, and was stopped: see README "Results".)
-train_old human_seg "${base[@]}" --rotate axes --epochs 12
-# Validation accuracy was still rising (84.0%, train 85%: underfitting): 18 more epochs, the
-# cosine schedule stretched to 30 (met at 9795a4b).
-train human_seg --resume --epochs 30 -j 1
+# UPRIGHT: the y-up copy, rotated about the up axis only, 100 epochs in one cosine schedule
+# (met at 5901f18, -j 1, beside two to three other runs). It is used with `--up auto` (the six
+# signed axes tried, the most confident labelling kept), the built-in model's default, so its
+# test score is taken that way. Chosen on validation over the built-in model before (a
+# `--rotate axes` run on the original files: 87.75% validation, 87.79% with every validation
+# mesh turned to a random signed axis; 53.42% test): this one has 93.95% (best epoch 82), and
+# 94.01% turned to random axes with --up auto. The run before, `--rotate axes` on "$DATA/human_seg":
+#   train_old human_seg "${base[@]}" --rotate axes --epochs 12
+#   train human_seg --resume --epochs 30 -j 1      (met at 9795a4b)
+train human_seg "${base[@]}" --rotate up --epochs 100 -j 1
 
 # Scores on the test split (as it is, and every test mesh turned by a random angle about y),
 # metrics.jsonl, and the built-in models (f16, checked against f32 on the test split).
@@ -74,4 +98,4 @@ cargo build --release --example export_builtin
 results/export.sh coseg_chairs chairs "COSEG chairs (large set): back, seat, legs" back,seat,legs 80 "see results/run.sh (coseg_chairs)" "$WORK"
 results/export.sh coseg_vases vases "COSEG vases (large set): four parts, top to bottom" - 150 "see results/run.sh (coseg_vases)" "$WORK"
 results/export.sh coseg_aliens aliens "COSEG tele-aliens: four parts" - 150 "see results/run.sh (coseg_aliens)" "$WORK"
-results/export.sh human_seg human "Human bodies (Maron et al. 2017): eight parts" "head,hand,lower arm,upper arm,torso,upper leg,lower leg,foot" 30 "see results/run.sh (human_seg)" "$WORK"
+UP=auto results/export.sh human_seg human "Human bodies (Maron et al. 2017): eight parts" "head,hand,lower arm,upper arm,torso,upper leg,lower leg,foot" 30 "see results/run.sh (human_seg)" "$WORK"

@@ -40,6 +40,23 @@ pub struct Card {
     /// Share of the test split's faces that get the same label from the f16 weights as from
     /// the f32 weights they were made from.
     pub f16_label_agreement: Option<f64>,
+    /// The `--up` of `met predict` and `met eval` with this model when none is given, and
+    /// the one its test accuracy was measured with ("auto" for a model whose data set mixes
+    /// up axes; absent: y).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub up: Option<String>,
+}
+
+/// The `--up` to use with `--model arg` when none is given: the built-in model's card's,
+/// else y (the frame models are trained in).
+pub fn default_up(arg: &str) -> crate::orient::UpAxis {
+    use crate::orient::UpAxis;
+    let card_up = find(arg).and_then(|b| b.card().ok()).and_then(|c| c.up);
+    match card_up.as_deref() {
+        Some("auto") => UpAxis::Auto,
+        Some("z") => UpAxis::Z,
+        _ => UpAxis::Y,
+    }
 }
 
 /// Every built-in model, sorted by name.

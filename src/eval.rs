@@ -35,16 +35,17 @@ pub struct EvalArgs {
     /// Meshes per forward pass.
     #[arg(long, default_value_t = 2)]
     pub batch_size: usize,
-    /// Turn every mesh at random before scoring, seeded by --turn-seed: by an angle about the
-    /// up axis (y; `--turn` alone), the check that a model does not depend on the heading of
-    /// a mesh; or to a random signed axis as up and then a heading (axes), the check of
-    /// `--up auto`.
+    /// Turn every mesh at random before scoring, seeded by --turn-seed: by an angle about its
+    /// up axis (`--turn` alone; y, or the --up axis, or with --up auto the up axis of each
+    /// orientation tried), the check that a model does not depend on the heading of a mesh;
+    /// or to a random signed axis as up and then a heading (axes), the check of `--up auto`.
     #[arg(long, value_enum, num_args = 0..=1, default_missing_value = "up")]
     pub turn: Option<Turn>,
     /// The up axis of the meshes as prepared: y, z, or auto (score each mesh as labelled with
     /// the most confident of the six signed axes as up, as `met predict --up auto` does).
-    #[arg(long, value_enum, default_value_t)]
-    pub up: UpAxis,
+    /// [default: the built-in model's (auto for human), else y]
+    #[arg(long, value_enum)]
+    pub up: Option<UpAxis>,
     /// Seed of the --turn angles (mesh i of the split gets the i-th angle).
     #[arg(long, default_value_t = 0)]
     pub turn_seed: u64,
@@ -116,6 +117,9 @@ pub fn evaluate(args: &EvalArgs) -> Result<EvalReport> {
     for s in &samples {
         info.check_fits(&s.bundle, &s.path)?;
     }
+    // Heading angles of --turn, one per mesh; they turn each mesh about its up axis, so they
+    // are applied after the mesh is stood up (for --up auto: after each candidate's turn).
+    let mut headings = Vec::new();
     if let Some(turn) = args.turn {
         use rand::{Rng, SeedableRng};
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(args.turn_seed);
@@ -124,13 +128,20 @@ pub fn evaluate(args: &EvalArgs) -> Result<EvalReport> {
                 let up = Up::ALL[rng.random_range(0..Up::ALL.len())];
                 crate::augment::rotate(&mut s.bundle, &up.to_y_up());
             }
-            let angle = rng.random_range(0.0..std::f64::consts::TAU);
-            crate::augment::turn_about_up(&mut s.bundle, angle);
+            headings.push(rng.random_range(0.0..std::f64::consts::TAU));
         }
     }
-    if let Some(up) = args.up.fixed().filter(|u| *u != Up::PosY) {
+    let up = args
+        .up
+        .unwrap_or_else(|| crate::builtin::default_up(&args.model));
+    if let Some(up) = up.fixed().filter(|u| *u != Up::PosY) {
         for s in &mut samples {
             crate::augment::rotate(&mut s.bundle, &up.to_y_up());
+        }
+    }
+    if up != UpAxis::Auto {
+        for (s, &angle) in samples.iter_mut().zip(&headings) {
+            crate::augment::turn_about_up(&mut s.bundle, angle);
         }
     }
     let attention = args.attention.unwrap_or(info.attention);
@@ -141,8 +152,8 @@ pub fn evaluate(args: &EvalArgs) -> Result<EvalReport> {
         attention,
         headings: args.headings,
     };
-    let (scores, found) = if args.up == UpAxis::Auto {
-        score_auto_up(&loaded.model, &bundles, &how, &device, &workers)?
+    let (scores, found) = if up == UpAxis::Auto {
+        score_auto_up(&loaded.model, &bundles, &headings, &how, &device, &workers)?
     } else {
         let s = score_with(&loaded.model, &bundles, &how, &device, &workers)?;
         (s, Vec::new())
@@ -493,9 +504,11 @@ fn weighted_mean(values: &[f32], weights: &[f32]) -> f64 {
 
 /// [`score`] with `--up auto`: every mesh scored with each of the six signed axes turned to
 /// up, keeping per mesh the most confident; returns the scores and the axis kept per mesh.
+/// `headings` (empty, or one angle per mesh) turns each candidate about its up axis after.
 pub fn score_auto_up(
     model: &MeT,
     bundles: &[&Bundle],
+    headings: &[f64],
     how: &Scoring,
     device: &Device,
     workers: &Workers,
@@ -504,9 +517,13 @@ pub fn score_auto_up(
     for up in Up::ALL {
         let turned: Vec<Bundle> = bundles
             .iter()
-            .map(|b| {
+            .enumerate()
+            .map(|(i, b)| {
                 let mut b = (*b).clone();
                 crate::augment::rotate(&mut b, &up.to_y_up());
+                if let Some(&angle) = headings.get(i) {
+                    crate::augment::turn_about_up(&mut b, angle);
+                }
                 b
             })
             .collect();

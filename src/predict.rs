@@ -36,8 +36,9 @@ pub struct PredictArgs {
     /// frame the built-in models were trained in before labelling it; auto labels the mesh
     /// with each of the six signed axes as up and keeps the one the model is most sure of
     /// (six forward passes; labels.json names the axis it chose).
-    #[arg(long, value_enum, default_value_t)]
-    pub up: UpAxis,
+    /// [default: the built-in model's (auto for human), else y]
+    #[arg(long, value_enum)]
+    pub up: Option<UpAxis>,
     /// One mesh: where to write labels.json (one 0-based label per input face, the class
     /// names and colours). Several meshes or a folder: the output folder.
     #[arg(short = 'o', long)]
@@ -129,7 +130,9 @@ impl Predictor {
         Ok(Self {
             loaded,
             device,
-            up: args.up,
+            up: args
+                .up
+                .unwrap_or_else(|| crate::builtin::default_up(&args.model)),
             attention: args.attention,
             probabilities: args.probabilities,
         })
@@ -415,7 +418,7 @@ fn run_one(args: &PredictArgs, mesh: &Path) -> Result<()> {
     let targets = Targets::single(args, mesh)?;
     let predictor = Predictor::new(args)?;
     let (labels, input) = predictor.predict(mesh)?;
-    let written = write_outputs(&targets, &labels, &input, args.up, &file_stem(mesh))?;
+    let written = write_outputs(&targets, &labels, &input, predictor.up, &file_stem(mesh))?;
     eprintln!(
         "met: labelled {} faces of {} in {:.2} s -> {}",
         labels.labels.len(),
@@ -555,7 +558,7 @@ fn run_many(args: &PredictArgs) -> Result<()> {
     let predictor = Predictor::new(args)?;
     let pb = crate::prep::command::progress(meshes.len());
     let one = |(mesh, t): (&PathBuf, &Targets)| {
-        let s = label_one(&predictor, mesh, t, args.up);
+        let s = label_one(&predictor, mesh, t, predictor.up);
         if let Some(e) = &s.error {
             pb.suspend(|| eprintln!("met: {e}"));
         }

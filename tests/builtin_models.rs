@@ -53,6 +53,8 @@ fn met_models_lists_the_four() {
     let human = &cards[2];
     assert_eq!(human["default"], true);
     assert_eq!(human["classes"][0], "head");
+    // human_seg mixes up axes: the human model tries all six unless told (`--up auto`).
+    assert_eq!(human["up"], "auto");
     for (c, (_, set)) in cards.iter().zip(MODELS) {
         // The card quotes the committed `met eval` result of its data set.
         let eval = std::fs::read_to_string(root().join("results").join(set).join("eval.json"));
@@ -107,7 +109,7 @@ fn coseg_builtins_label_their_fixture_meshes() {
 /// Every built-in model (the f16 weights compiled into the binary) scores each fixture test
 /// mesh as the committed `results/<set>/eval.json` (the f32 run's `met eval` on the whole test
 /// split) says, within half a point: what the README's table claims is what the binary does.
-/// (The human model is far below the paper on these SHREC meshes, 36-46%; this pins it.)
+/// (The human model is below the paper on these SHREC meshes, 66-85%; this pins it.)
 #[test]
 fn builtins_reproduce_the_committed_per_mesh_scores() {
     let tmp = tempfile::tempdir().unwrap();
@@ -128,8 +130,8 @@ fn builtins_reproduce_the_committed_per_mesh_scores() {
 }
 
 /// The human model labels meshes of its training distribution (two fixture training meshes)
-/// as its validation accuracy says (88%): its weakness is the SHREC test meshes, not the
-/// weights or the pipeline.
+/// at 90% or more, as its validation accuracy (94%) says; the SHREC test meshes, other people
+/// in other poses, are its weakness (66-85% on the three fixtures, above).
 #[test]
 fn human_builtin_labels_its_training_fixture_meshes() {
     let tmp = tempfile::tempdir().unwrap();
@@ -146,7 +148,7 @@ fn human_builtin_labels_its_training_fixture_meshes() {
     let scores = per_mesh(&serde_json::from_str(&report).unwrap());
     assert_eq!(scores.len(), 2, "{scores:?}");
     for (source, acc) in &scores {
-        assert!(*acc >= 0.8, "human {source}: {acc} (all: {scores:?})");
+        assert!(*acc >= 0.9, "human {source}: {acc} (all: {scores:?})");
     }
 }
 
