@@ -69,10 +69,14 @@ done
 #   train_old coseg_chairs --resume --epochs 18 --lr 5e-4 --batch-size 4 --micro-batch 2
 train coseg_chairs "${base[@]}" --rotate up --epochs 80
 
-# LONG: 150 epochs in one cosine schedule (-j 1, two runs side by side, ~16 s an epoch). The
-# built-in model before was a 25-epoch run (93.64% validation, 94.00% test): `train_old
-# coseg_vases "${base[@]}" --rotate up --epochs 15`, then `--resume --epochs 25`.
-train coseg_vases "${base[@]}" --rotate up --epochs 150
+# STRETCH: 150 epochs in one cosine schedule with --stretch 0.15, chosen on validation: 95.94%
+# (best epoch 81) against 94.84% (epoch 97) for the same run without it (LONG, -j 1, two runs
+# side by side, ~16 s an epoch; this line without --stretch), which was the built-in model
+# before and scored higher on test (96.68% against 95.44%; 15 validation meshes decide
+# between runs this close). The built-in model before that was a 25-epoch run (93.64%
+# validation, 94.00% test): `train_old coseg_vases "${base[@]}" --rotate up --epochs 15`,
+# then `--resume --epochs 25`.
+train coseg_vases "${base[@]}" --rotate up --stretch 0.15 --epochs 150
 
 # STRETCH: 150 epochs in one cosine schedule with per-axis random scaling (--stretch 0.15),
 # chosen on validation: 97.66% (best epoch 100) against 97.16% (epoch 32) for the same run
@@ -81,16 +85,20 @@ train coseg_vases "${base[@]}" --rotate up --epochs 150
 # test) and an 18-epoch run (90.5% validation, 87.8% test).
 train coseg_aliens "${base[@]}" --rotate up --stretch 0.15 --epochs 150
 
-# UPRIGHT: the y-up copy, rotated about the up axis only, 100 epochs in one cosine schedule
-# (met at 5901f18, -j 1, beside two to three other runs). It is used with `--up auto` (the six
-# signed axes tried, the most confident labelling kept), the built-in model's default, so its
-# test score is taken that way. Chosen on validation over the built-in model before (a
-# `--rotate axes` run on the original files: 87.75% validation, 87.79% with every validation
-# mesh turned to a random signed axis; 53.42% test): this one has 93.95% (best epoch 82), and
-# 94.01% turned to random axes with --up auto. The run before, `--rotate axes` on "$DATA/human_seg":
-#   train_old human_seg "${base[@]}" --rotate axes --epochs 12
-#   train human_seg --resume --epochs 30 -j 1      (met at 9795a4b)
-train human_seg "${base[@]}" --rotate up --epochs 100 -j 1
+# UPRIGHT: the y-up copy, rotated about the up axis only, with per-axis random scaling
+# (--stretch 0.15), 100 epochs in one cosine schedule (met at 82fe05e, -j 1, beside two or
+# three other runs). It is used with `--up auto` (the six signed axes tried, the most
+# confident labelling kept), the built-in model's default, so its test score is taken that
+# way. Chosen on validation (with --up auto, as is and with every validation mesh turned to a
+# random signed axis) over
+#   - the same run without --stretch (met at 5d70c8c): 93.99% / 94.01% against 94.21% /
+#     94.24% (its test score, 72.90%, was taken before this run ended: the built-in model of
+#     9b613db);
+#   - the built-in model before them, `--rotate axes` on the original files: 87.75% / 87.79%
+#     (53.42% test), trained by
+#       train_old human_seg "${base[@]}" --rotate axes --epochs 12
+#       train human_seg --resume --epochs 30 -j 1      (met at 9795a4b)
+train human_seg "${base[@]}" --rotate up --stretch 0.15 --epochs 100 -j 1
 
 # Scores on the test split (as it is, and every test mesh turned by a random angle about y),
 # metrics.jsonl, and the built-in models (f16, checked against f32 on the test split).
