@@ -459,13 +459,16 @@ pub fn chunk_logits(
     Ok(mean.maximum(1e-30f64)?.log()?)
 }
 
-/// (predicted rows, loss of a labelled mesh, confidence) of one chunk.
+/// One mesh of a chunk: (predicted rows, loss of a labelled mesh, confidence).
+type ChunkRow = (Vec<u32>, Option<f64>, f64);
+
+/// Every mesh of one chunk.
 fn score_chunk(
     model: &MeT,
     chunk: &[&Bundle],
     how: &Scoring,
     device: &Device,
-) -> Result<Vec<(Vec<u32>, Option<f64>, f64)>> {
+) -> Result<Vec<ChunkRow>> {
     let logits = chunk_logits(model, chunk, how.attention, how.headings, device)?;
     let targets = crate::data::targets(chunk, device)?;
     let losses = crate::data::weighted_cross_entropy(&logits, &targets)?.to_vec1::<f32>()?;
