@@ -155,7 +155,7 @@ pub fn run(args: &ModelsArgs) -> Result<()> {
     for (c, i) in &rows {
         let pct = |v: Option<f64>| v.map_or("-".into(), |v| format!("{:.2}%", 100.0 * v));
         out.push_str(&format!(
-            "{}{}\n  {} (trained on {}, {} preset, {} epochs)\n  classes: {}\n  test accuracy {} (turned about the up axis {}), soft-edge {}\n",
+            "{}{}\n  {} (trained on {}, {} preset, {} epochs)\n  classes: {}\n  test accuracy {} (turned about the up axis {}), soft-edge {}{}\n",
             c.name,
             if c.name == DEFAULT_MODEL { " (default)" } else { "" },
             c.description,
@@ -166,6 +166,9 @@ pub fn run(args: &ModelsArgs) -> Result<()> {
             pct(Some(c.test_area_accuracy)),
             pct(c.test_area_accuracy_turned),
             pct(c.test_soft_edge_accuracy),
+            c.up
+                .as_deref()
+                .map_or(String::new(), |u| format!("\n  default --up {u}")),
         ));
     }
     if rows.is_empty() {
