@@ -24,8 +24,8 @@ MET=${MET:-target/release/met}
 # dc0dc37 on, products run gemm's AVX-512 kernels where the CPU has them, whose rounding
 # differs: the same commands give slightly different runs there, and on CPUs without AVX-512.
 # The runs marked LONG were trained by met at 71c5927 on this project's AVX-512 machine.
-# The runs marked STRETCH were trained by met at 82fe05e on the same machine (-j 1, three or
-# four runs side by side).
+# The runs marked STRETCH were trained by met at 82fe05e (chairs: 29a2dc2, the same training
+# code) on the same machine.
 MET_OLD=${MET_OLD:-$MET}
 export CANDLE_NUM_THREADS=1 RAYON_NUM_THREADS=1
 cargo build --release
@@ -67,7 +67,10 @@ done
 #   train_old coseg_chairs "${base[@]}" --rotate up --epochs 25 --stop-at 6
 #   train_old coseg_chairs --resume --epochs 20 --lr 5e-5 --batch-size 12 --micro-batch 2 --stop-at 10
 #   train_old coseg_chairs --resume --epochs 18 --lr 5e-4 --batch-size 4 --micro-batch 2
-train coseg_chairs "${base[@]}" --rotate up --epochs 80
+# STRETCH: the same with --stretch 0.15 (met at 29a2dc2, -j 2, alone, ~12 s an epoch), chosen
+# on validation: 99.11% (best epoch 34) against 99.07% (epoch 62) for the run without it
+# (LONG; this line without --stretch), which scored higher on test (99.53% against 99.37%).
+train coseg_chairs "${base[@]}" --rotate up --stretch 0.15 --epochs 80
 
 # STRETCH: 150 epochs in one cosine schedule with --stretch 0.15, chosen on validation: 95.94%
 # (best epoch 81) against 94.84% (epoch 97) for the same run without it (LONG, -j 1, two runs
