@@ -204,20 +204,20 @@ pub fn stretch(bundle: &mut Bundle, factors: [f32; 3]) {
 /// Turn the real feature rows of `bundle` by `angle` radians about the up axis (y): the check
 /// that a model ignores heading (`met eval --turn`).
 pub fn turn_about_up(bundle: &mut Bundle, angle: f64) {
-    let e = bundle.feature_dim() - 12;
-    transform(
-        bundle,
-        &rotation_about_y(angle),
-        1.0,
-        [0.0; 3],
-        &vec![1.0; e],
-    );
+    rotate(bundle, &rotation_about_y(angle));
 }
 
 /// Turn the real feature rows of `bundle` by `rot` (row-major, a proper rotation).
 pub fn rotate(bundle: &mut Bundle, rot: &[[f32; 3]; 3]) {
     let e = bundle.feature_dim() - 12;
     transform(bundle, rot, 1.0, [0.0; 3], &vec![1.0; e]);
+}
+
+/// A copy of `bundle` turned by `rot`.
+pub fn turned(bundle: &Bundle, rot: &[[f32; 3]; 3]) -> Bundle {
+    let mut b = bundle.clone();
+    rotate(&mut b, rot);
+    b
 }
 
 /// v -> scale * rot v + shift for every vertex, n -> rot n, eigenvector column j times signs[j].

@@ -50,13 +50,11 @@ pub struct Card {
 /// The `--up` to use with `--model arg` when none is given: the built-in model's card's,
 /// else y (the frame models are trained in).
 pub fn default_up(arg: &str) -> crate::orient::UpAxis {
-    use crate::orient::UpAxis;
+    use clap::ValueEnum;
     let card_up = find(arg).and_then(|b| b.card().ok()).and_then(|c| c.up);
-    match card_up.as_deref() {
-        Some("auto") => UpAxis::Auto,
-        Some("z") => UpAxis::Z,
-        _ => UpAxis::Y,
-    }
+    card_up
+        .and_then(|u| crate::orient::UpAxis::from_str(&u, true).ok())
+        .unwrap_or_default()
 }
 
 /// Every built-in model, sorted by name.

@@ -438,11 +438,7 @@ pub fn chunk_logits(
         let angle = std::f64::consts::TAU * k as f64 / headings as f64;
         let turned: Vec<Bundle> = chunk
             .iter()
-            .map(|b| {
-                let mut b = (*b).clone();
-                crate::augment::turn_about_up(&mut b, angle);
-                b
-            })
+            .map(|b| crate::augment::turned(b, &crate::augment::rotation_about_y(angle)))
             .collect();
         let refs: Vec<&Bundle> = turned.iter().collect();
         let logits = model.forward(&Batch::from_bundles(&refs, device)?, attention, false)?;
@@ -484,25 +480,10 @@ fn score_chunk(
         .zip(best)
         .map(|(((row, b), l), p)| {
             let f = b.num_faces();
-            let conf = weighted_mean(&p[..f], &b.area[..f]);
+            let conf = crate::orient::area_mean(&p[..f], &b.area[..f]);
             (row, b.has_labels().then_some(l as f64), conf)
         })
         .collect())
-}
-
-/// The `weights`-weighted mean of `values` (0 without weight).
-fn weighted_mean(values: &[f32], weights: &[f32]) -> f64 {
-    let total: f64 = weights.iter().map(|&w| w as f64).sum();
-    let sum: f64 = values
-        .iter()
-        .zip(weights)
-        .map(|(&v, &w)| v as f64 * w as f64)
-        .sum();
-    if total > 0.0 {
-        sum / total
-    } else {
-        0.0
-    }
 }
 
 /// [`score`] with `--up auto`: every mesh scored with each of the six signed axes turned to
@@ -522,8 +503,7 @@ pub fn score_auto_up(
             .iter()
             .enumerate()
             .map(|(i, b)| {
-                let mut b = (*b).clone();
-                crate::augment::rotate(&mut b, &up.to_y_up());
+                let mut b = crate::augment::turned(b, &up.to_y_up());
                 if let Some(&angle) = headings.get(i) {
                     crate::augment::turn_about_up(&mut b, angle);
                 }

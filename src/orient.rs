@@ -41,6 +41,11 @@ impl Up {
         ["+y", "-y", "-x", "+x", "-z", "+z"][self as usize]
     }
 
+    /// The axis [`Up::name`] calls `name`.
+    pub fn from_name(name: &str) -> Option<Up> {
+        Up::ALL.into_iter().find(|u| u.name() == name)
+    }
+
     /// `v` turned so that this axis points along +y.
     pub fn apply(self, v: [f64; 3]) -> [f64; 3] {
         let r = self.to_y_up().map(|row| row.map(f64::from));
@@ -75,12 +80,21 @@ impl UpAxis {
 /// each face's largest class probability (1: every face certain; 1/C: no idea).
 /// probs: [faces][classes]; area: [faces].
 pub fn confidence(probs: &[Vec<f32>], area: &[f32]) -> f64 {
-    let (mut sum, mut total) = (0.0f64, 0.0f64);
-    for (p, &a) in probs.iter().zip(area) {
-        let best = p.iter().copied().fold(0.0f32, f32::max);
-        sum += best as f64 * a as f64;
-        total += a as f64;
-    }
+    let best: Vec<f32> = probs
+        .iter()
+        .map(|p| p.iter().copied().fold(0.0f32, f32::max))
+        .collect();
+    area_mean(&best, area)
+}
+
+/// The `area`-weighted mean of `values`, one per face (0 without area).
+pub fn area_mean(values: &[f32], area: &[f32]) -> f64 {
+    let total: f64 = area.iter().map(|&a| a as f64).sum();
+    let sum: f64 = values
+        .iter()
+        .zip(area)
+        .map(|(&v, &a)| v as f64 * a as f64)
+        .sum();
     if total > 0.0 {
         sum / total
     } else {

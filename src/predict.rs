@@ -270,11 +270,7 @@ fn most_confident_up(
 ) -> Result<(Vec<Vec<f32>>, Option<Up>)> {
     let turned: Vec<Bundle> = Up::ALL
         .iter()
-        .map(|u| {
-            let mut b = bundle.clone();
-            crate::augment::rotate(&mut b, &u.to_y_up());
-            b
-        })
+        .map(|u| crate::augment::turned(bundle, &u.to_y_up()))
         .collect();
     let refs: Vec<&Bundle> = turned.iter().collect();
     let mut probs = face_probabilities(model, &refs, attention, device)?;
@@ -380,10 +376,7 @@ pub fn write_outputs(
     }
     if let Some(p) = &t.png {
         // The views assume y up; turn the file for the picture only.
-        let found = labels
-            .up
-            .as_deref()
-            .and_then(|n| Up::ALL.into_iter().find(|u| u.name() == n));
+        let found = labels.up.as_deref().and_then(Up::from_name);
         let upright = turn_to_y_up(input, found.or(up.fixed()).unwrap_or(Up::PosY));
         let m = Labelled {
             mesh: &upright,

@@ -232,34 +232,14 @@ fn eval_up_auto_undoes_turn_axes() {
     let tmp = tempfile::tempdir().unwrap();
     let data = prep("coseg_vases", tmp.path());
     let d = data.to_str().unwrap();
-    let plain: serde_json::Value =
-        serde_json::from_str(&ok(&["eval", "--model", "vases", "--data", d])).unwrap();
-    let turned: serde_json::Value = serde_json::from_str(&ok(&[
-        "eval",
-        "--model",
-        "vases",
-        "--data",
-        d,
-        "--turn",
-        "axes",
-        "--turn-seed",
-        "0",
-    ]))
-    .unwrap();
-    let auto: serde_json::Value = serde_json::from_str(&ok(&[
-        "eval",
-        "--model",
-        "vases",
-        "--data",
-        d,
-        "--turn",
-        "axes",
-        "--turn-seed",
-        "0",
-        "--up",
-        "auto",
-    ]))
-    .unwrap();
+    let eval = |extra: &[&str]| -> serde_json::Value {
+        let mut args = vec!["eval", "--model", "vases", "--data", d];
+        args.extend_from_slice(extra);
+        serde_json::from_str(&ok(&args)).unwrap()
+    };
+    let plain = eval(&[]);
+    let turned = eval(&["--turn", "axes", "--turn-seed", "0"]);
+    let auto = eval(&["--turn", "axes", "--turn-seed", "0", "--up", "auto"]);
     let acc = |r: &serde_json::Value| r["area_accuracy"].as_f64().unwrap();
     assert!(
         acc(&turned) < acc(&plain) - 0.1,
