@@ -41,6 +41,9 @@ struct Args {
     /// The `--up` the model is used with by default (y, z or auto), as its eval ran.
     #[arg(long)]
     up: Option<String>,
+    /// The `--headings` the model is used with by default, as its eval ran.
+    #[arg(long)]
+    headings: Option<usize>,
     /// Prepared data set: its test split checks that the f16 weights label as the f32 ones.
     #[arg(long)]
     data: PathBuf,
@@ -68,6 +71,7 @@ fn main() -> anyhow::Result<()> {
         train_command: a.command,
         f16_label_agreement: None,
         up: a.up,
+        headings: a.headings,
     };
     let classes = a
         .classes

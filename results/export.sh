@@ -3,21 +3,23 @@
 # metrics into results/<set>/, and export it as the built-in model models/<name>/ (f16,
 # checked against f32 on the test split).
 #   results/export.sh SET NAME "DESCRIPTION" CLASSES|- EPOCHS "TRAIN COMMAND" [WORK]
-# UP=auto (or z) scores the test split with that `--up` and makes it the model's default.
+# UP=auto (or z) scores the test split with that `--up` and makes it the model's default;
+# HEADINGS=K the same for `--headings`.
 set -euo pipefail
 set_name=$1 name=$2 description=$3 classes=$4 epochs=$5 command=$6 work=${7:-work}
 MET=${MET:-target/release/met}
 export CANDLE_NUM_THREADS=${CANDLE_NUM_THREADS:-1}
 run=$work/runs/$set_name data=$work/prep/$set_name
 mkdir -p "results/$set_name"
-up_args=()
-[ -n "${UP:-}" ] && up_args=(--up "$UP")
-"$MET" eval --data "$data" --model "$run" "${up_args[@]}" > "results/$set_name/eval.json" 2> "results/$set_name/eval.txt"
-"$MET" eval --data "$data" --model "$run" "${up_args[@]}" --turn > "results/$set_name/eval_turned.json" 2> "results/$set_name/eval_turned.txt"
+usage_args=()
+[ -n "${UP:-}" ] && usage_args=(--up "$UP")
+[ -n "${HEADINGS:-}" ] && usage_args+=(--headings "$HEADINGS")
+"$MET" eval --data "$data" --model "$run" "${usage_args[@]}" > "results/$set_name/eval.json" 2> "results/$set_name/eval.txt"
+"$MET" eval --data "$data" --model "$run" "${usage_args[@]}" --turn > "results/$set_name/eval_turned.json" 2> "results/$set_name/eval_turned.txt"
 cp "$run/metrics.jsonl" "results/$set_name/metrics.jsonl"
 class_args=()
 [ "$classes" != "-" ] && class_args=(--classes "$classes")
 target/release/examples/export_builtin --run "$run" --name "$name" --data-set "$set_name" \
   --description "$description" "${class_args[@]}" --eval "results/$set_name/eval.json" \
   --eval-turned "results/$set_name/eval_turned.json" --epochs "$epochs" --preset small \
-  --command "$command" --data "$data" --out "models/$name" "${up_args[@]}"
+  --command "$command" --data "$data" --out "models/$name" "${usage_args[@]}"

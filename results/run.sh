@@ -109,4 +109,7 @@ cargo build --release --example export_builtin
 results/export.sh coseg_chairs chairs "COSEG chairs (large set): back, seat, legs" back,seat,legs 80 "see results/run.sh (coseg_chairs)" "$WORK"
 results/export.sh coseg_vases vases "COSEG vases (large set): four parts, top to bottom" - 150 "see results/run.sh (coseg_vases)" "$WORK"
 results/export.sh coseg_aliens aliens "COSEG tele-aliens: four parts" - 150 "see results/run.sh (coseg_aliens)" "$WORK"
-UP=auto results/export.sh human_seg human "Human bodies (Maron et al. 2017): eight parts" "head,hand,lower arm,upper arm,torso,upper leg,lower leg,foot" 30 "see results/run.sh (human_seg)" "$WORK"
+# The human model labels each mesh as the mean over 4 headings (HEADINGS=4, its default
+# --headings), chosen on validation with --up auto: 94.25% against 94.21% with 1 heading and
+# 94.24% with 8.
+UP=auto HEADINGS=4 results/export.sh human_seg human "Human bodies (Maron et al. 2017): eight parts" "head,hand,lower arm,upper arm,torso,upper leg,lower leg,foot" 100 "see results/run.sh (human_seg)" "$WORK"

@@ -45,16 +45,33 @@ pub struct Card {
     /// up axes; absent: y).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub up: Option<String>,
+    /// The `--headings` of `met predict` and `met eval` with this model when none is given,
+    /// and the one its test accuracy was measured with (absent: 1, the mesh as given).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub headings: Option<usize>,
 }
 
-/// The `--up` to use with `--model arg` when none is given: the built-in model's card's,
-/// else y (the frame models are trained in).
-pub fn default_up(arg: &str) -> crate::orient::UpAxis {
+/// How `met predict` and `met eval` use a model when the flags leave it open.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Usage {
+    /// `--up`
+    pub up: crate::orient::UpAxis,
+    /// `--headings`
+    pub headings: usize,
+}
+
+/// The [`Usage`] of `--model arg`: the built-in model's card's, else y up and one heading
+/// (the frame models are trained in, the mesh as given).
+pub fn default_usage(arg: &str) -> Usage {
     use clap::ValueEnum;
-    let card_up = find(arg).and_then(|b| b.card().ok()).and_then(|c| c.up);
-    card_up
-        .and_then(|u| crate::orient::UpAxis::from_str(&u, true).ok())
-        .unwrap_or_default()
+    let card = find(arg).and_then(|b| b.card().ok());
+    let up = card
+        .as_ref()
+        .and_then(|c| c.up.as_deref())
+        .and_then(|u| crate::orient::UpAxis::from_str(u, true).ok())
+        .unwrap_or_default();
+    let headings = card.and_then(|c| c.headings).unwrap_or(1);
+    Usage { up, headings }
 }
 
 /// Every built-in model, sorted by name.
@@ -164,15 +181,29 @@ pub fn run(args: &ModelsArgs) -> Result<()> {
             pct(Some(c.test_area_accuracy)),
             pct(c.test_area_accuracy_turned),
             pct(c.test_soft_edge_accuracy),
-            c.up
-                .as_deref()
-                .map_or(String::new(), |u| format!("\n  default --up {u}")),
+            usage_line(c),
         ));
     }
     if rows.is_empty() {
         out.push_str("no built-in models in this build\n");
     }
     print(&out)
+}
+
+/// `met models`' line of a card's non-default `--up` and `--headings` ("" for neither).
+fn usage_line(c: &Card) -> String {
+    let mut flags = Vec::new();
+    if let Some(u) = &c.up {
+        flags.push(format!("--up {u}"));
+    }
+    if let Some(k) = c.headings.filter(|&k| k != 1) {
+        flags.push(format!("--headings {k}"));
+    }
+    if flags.is_empty() {
+        String::new()
+    } else {
+        format!("\n  default {}", flags.join(" "))
+    }
 }
 
 /// Write to stdout; a reader that closed the pipe early (`met models | head`) is not an error.

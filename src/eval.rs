@@ -51,8 +51,9 @@ pub struct EvalArgs {
     pub turn_seed: u64,
     /// Label each mesh as the mean of the model's class probabilities over this many headings
     /// about the up axis (0, 360/K, 2 x 360/K, ... degrees): K forward passes per mesh.
-    #[arg(long, default_value_t = 1, value_name = "K")]
-    pub headings: usize,
+    /// [default: the built-in model's (4 for human), else 1]
+    #[arg(long, value_name = "K")]
+    pub headings: Option<usize>,
     /// Also draw the confusion matrix (rows: truth, columns: predicted) as a PNG (or .svg).
     #[arg(long, value_name = "FILE")]
     pub confusion_png: Option<PathBuf>,
@@ -106,7 +107,9 @@ pub fn evaluate(args: &EvalArgs) -> Result<EvalReport> {
     if args.batch_size == 0 {
         return Err(Error::invalid("--batch-size must be at least 1"));
     }
-    check_headings(args.headings)?;
+    let usage = crate::builtin::default_usage(&args.model);
+    let headings_averaged = args.headings.unwrap_or(usage.headings);
+    check_headings(headings_averaged)?;
     let device = args.device.device()?;
     let workers = Workers::new(args.jobs, &device)?;
     let loaded = crate::builtin::load_model(&args.model, &device)?;
@@ -131,9 +134,7 @@ pub fn evaluate(args: &EvalArgs) -> Result<EvalReport> {
             headings.push(rng.random_range(0.0..std::f64::consts::TAU));
         }
     }
-    let up = args
-        .up
-        .unwrap_or_else(|| crate::builtin::default_up(&args.model));
+    let up = args.up.unwrap_or(usage.up);
     if let Some(up) = up.fixed().filter(|u| *u != Up::PosY) {
         for s in &mut samples {
             crate::augment::rotate(&mut s.bundle, &up.to_y_up());
@@ -150,7 +151,7 @@ pub fn evaluate(args: &EvalArgs) -> Result<EvalReport> {
     let how = Scoring {
         micro: args.batch_size,
         attention,
-        headings: args.headings,
+        headings: headings_averaged,
     };
     let (scores, found) = if up == UpAxis::Auto {
         score_auto_up(&loaded.model, &bundles, &headings, &how, &device, &workers)?

@@ -14,7 +14,7 @@ use crate::checkpoint::LoadedModel;
 use crate::device::DeviceArg;
 use crate::error::{Error, Result};
 use crate::mesh::InputMesh;
-use crate::model::{Attention, Batch};
+use crate::model::Attention;
 use crate::orient::Up;
 pub use crate::orient::UpAxis;
 use crate::output::{self, txt::TextFormat, ColorMode, Labelled, LegendEntry};
@@ -39,6 +39,12 @@ pub struct PredictArgs {
     /// [default: the built-in model's (auto for human), else y]
     #[arg(long, value_enum)]
     pub up: Option<UpAxis>,
+    /// Label the mesh with the mean of the model's class probabilities over this many
+    /// headings about the up axis (0, 360/K, ... degrees; K forward passes): labels that do
+    /// not depend on which way the mesh faces. [default: the built-in model's (4 for human),
+    /// else 1]
+    #[arg(long, value_name = "K")]
+    pub headings: Option<usize>,
     /// One mesh: where to write labels.json (one 0-based label per input face, the class
     /// names and colours). Several meshes or a folder: the output folder.
     #[arg(short = 'o', long)]
@@ -118,6 +124,8 @@ pub struct Predictor {
     loaded: LoadedModel,
     device: candle_core::Device,
     up: UpAxis,
+    /// Headings whose probabilities are averaged (1: the mesh as given).
+    headings: usize,
     attention: Option<Attention>,
     probabilities: bool,
 }
@@ -126,13 +134,15 @@ impl Predictor {
     /// Load the model of `args`.
     pub fn new(args: &PredictArgs) -> Result<Self> {
         let device = args.device.device()?;
+        let usage = crate::builtin::default_usage(&args.model);
+        let headings = args.headings.unwrap_or(usage.headings);
+        crate::eval::check_headings(headings)?;
         let loaded = crate::builtin::load_model(&args.model, &device)?;
         Ok(Self {
             loaded,
             device,
-            up: args
-                .up
-                .unwrap_or_else(|| crate::builtin::default_up(&args.model)),
+            up: args.up.unwrap_or(usage.up),
+            headings,
             attention: args.attention,
             probabilities: args.probabilities,
         })
@@ -171,9 +181,12 @@ impl Predictor {
         let attention = self.attention.unwrap_or(info.attention);
         let model = &self.loaded.model;
         let (probs, found) = match self.up {
-            UpAxis::Auto => most_confident_up(model, bundle, attention, &self.device)?,
+            UpAxis::Auto => {
+                most_confident_up(model, bundle, attention, self.headings, &self.device)?
+            }
             _ => (
-                face_probabilities(model, &[bundle], attention, &self.device)?.remove(0),
+                face_probabilities(model, &[bundle], attention, self.headings, &self.device)?
+                    .remove(0),
                 None,
             ),
         };
@@ -247,15 +260,16 @@ fn input_labels(
     })
 }
 
-/// probabilities: [bundles][N][C] softmax of the model's logits, one forward pass.
+/// probabilities: [bundles][N][C] class probabilities, the mean over `headings` headings
+/// about the up axis (one forward pass each).
 fn face_probabilities(
     model: &crate::model::MeT,
     bundles: &[&Bundle],
     attention: Attention,
+    headings: usize,
     device: &candle_core::Device,
 ) -> Result<Vec<Vec<Vec<f32>>>> {
-    let batch = Batch::from_bundles(bundles, device)?;
-    let logits = model.forward(&batch, attention, false)?.detach();
+    let logits = crate::eval::chunk_logits(model, bundles, attention, headings, device)?;
     let probs = candle_nn::ops::softmax_last_dim(&logits)?;
     Ok(probs.to_vec3::<f32>()?)
 }
@@ -266,6 +280,7 @@ fn most_confident_up(
     model: &crate::model::MeT,
     bundle: &Bundle,
     attention: Attention,
+    headings: usize,
     device: &candle_core::Device,
 ) -> Result<(Vec<Vec<f32>>, Option<Up>)> {
     let turned: Vec<Bundle> = Up::ALL
@@ -273,7 +288,7 @@ fn most_confident_up(
         .map(|u| crate::augment::turned(bundle, &u.to_y_up()))
         .collect();
     let refs: Vec<&Bundle> = turned.iter().collect();
-    let mut probs = face_probabilities(model, &refs, attention, device)?;
+    let mut probs = face_probabilities(model, &refs, attention, headings, device)?;
     let f = bundle.num_faces();
     let scores: Vec<f64> = probs
         .iter()

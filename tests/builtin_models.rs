@@ -55,6 +55,8 @@ fn met_models_lists_the_four() {
     assert_eq!(human["classes"][0], "head");
     // human_seg mixes up axes: the human model tries all six unless told (`--up auto`).
     assert_eq!(human["up"], "auto");
+    // ... and labels each as the mean over four headings (`--headings 4`).
+    assert_eq!(human["headings"], 4);
     for (c, (_, set)) in cards.iter().zip(MODELS) {
         // The card quotes the committed `met eval` result of its data set.
         let eval = std::fs::read_to_string(root().join("results").join(set).join("eval.json"));
@@ -285,9 +287,8 @@ fn eval_headings_averages_turned_passes() {
     );
 }
 
-/// `mesh` (y up) written with its up direction along file axis `up` ("+x", "-z", ...): the
-/// inverse of met's rotation to y up, so `--up auto` must name `up`.
-fn write_with_up(mesh: &Path, up: &str, out: &Path) {
+/// `mesh` with every vertex v written as `turn(v)`.
+fn write_turned(mesh: &Path, out: &Path, turn: impl Fn([f64; 3]) -> [f64; 3]) {
     let text = std::fs::read_to_string(mesh).unwrap();
     let turned: String = text
         .lines()
@@ -297,22 +298,83 @@ fn write_with_up(mesh: &Path, up: &str, out: &Path) {
                     .split_whitespace()
                     .map(|x| x.parse().unwrap())
                     .collect();
-                let (x, y, z) = (v[0], v[1], v[2]);
-                let w = match up {
-                    "+y" => [x, y, z],
-                    "-y" => [x, -y, -z],
-                    "+x" => [y, -x, z],
-                    "-x" => [-y, x, z],
-                    "+z" => [x, -z, y],
-                    "-z" => [x, z, -y],
-                    _ => unreachable!(),
-                };
+                let w = turn([v[0], v[1], v[2]]);
                 format!("v {} {} {}\n", w[0], w[1], w[2])
             }
             None => format!("{l}\n"),
         })
         .collect();
     std::fs::write(out, turned).unwrap();
+}
+
+/// `mesh` (y up) written with its up direction along file axis `up` ("+x", "-z", ...): the
+/// inverse of met's rotation to y up, so `--up auto` must name `up`.
+fn write_with_up(mesh: &Path, up: &str, out: &Path) {
+    write_turned(mesh, out, |[x, y, z]| match up {
+        "+y" => [x, y, z],
+        "-y" => [x, -y, -z],
+        "+x" => [y, -x, z],
+        "-x" => [-y, x, z],
+        "+z" => [x, -z, y],
+        "-z" => [x, z, -y],
+        _ => unreachable!(),
+    });
+}
+
+/// `met predict --headings 4` averages over 0, 90, 180 and 270 degrees about y, so a mesh
+/// turned a quarter about y gets the same labels (the same four passes in another order);
+/// with one heading it need not. 0 headings is refused in one line.
+#[test]
+fn predict_headings_make_labels_independent_of_a_quarter_turn() {
+    let tmp = tempfile::tempdir().unwrap();
+    let mesh = root().join("fixtures/meshcnn/coseg_aliens/test/23.obj");
+    let quarter = tmp.path().join("quarter.obj");
+    write_turned(&mesh, &quarter, |[x, y, z]| [z, y, -x]);
+    let labels = |m: &Path, k: &str| -> Vec<u64> {
+        let out = tmp.path().join("l.json");
+        let m = m.to_str().unwrap();
+        ok(&[
+            "predict",
+            m,
+            "--model",
+            "aliens",
+            "--headings",
+            k,
+            "-o",
+            out.to_str().unwrap(),
+        ]);
+        let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&out).unwrap()).unwrap();
+        v["labels"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|l| l.as_u64().unwrap())
+            .collect()
+    };
+    let same = |a: &[u64], b: &[u64]| {
+        a.iter().zip(b).filter(|(x, y)| x == y).count() as f64 / a.len() as f64
+    };
+    let (one, one_turned) = (labels(&mesh, "1"), labels(&quarter, "1"));
+    let (four, four_turned) = (labels(&mesh, "4"), labels(&quarter, "4"));
+    let (agree_one, agree_four) = (same(&one, &one_turned), same(&four, &four_turned));
+    assert!(
+        agree_four >= 0.999,
+        "4 headings: {agree_four} (1 heading: {agree_one})"
+    );
+    let r = met(&[
+        "predict",
+        mesh.to_str().unwrap(),
+        "--headings",
+        "0",
+        "-o",
+        "x.json",
+    ]);
+    assert!(!r.status.success());
+    let err = String::from_utf8(r.stderr).unwrap();
+    assert!(
+        err.contains("--headings 0") && err.trim().lines().count() == 1,
+        "{err}"
+    );
 }
 
 #[test]
