@@ -9,6 +9,13 @@
 //! largest mmap threshold) in the heap and never trimming it lets the next step reuse the pages.
 //! Peak memory is unchanged (the pages a step needs are resident during it anyway); freed
 //! memory is kept by the process until it exits.
+//!
+//! The mesh-parallel workers each got a glibc arena of their own, and those arenas still gave
+//! pages back (`MADV_DONTNEED`) between steps: with `-j 2` the paper-preset bench step faulted
+//! in about 30 000 pages (120 MB) every step. One arena for the whole process (`M_ARENA_MAX`
+//! 1) brings that to a few hundred and the bench's peak RSS from about 1.42 to 1.20 GiB
+//! (small: 0.22 to 0.19 GiB). The workers allocate a few hundred blocks per op graph, not
+//! per element, so sharing the arena's lock costs nothing measurable (BENCHMARKS.md).
 
 /// Apply the settings once per process (a no-op off glibc). Process-wide, so the binary's
 /// commands that run the model call it (and benches that measure them), not the library.
@@ -23,11 +30,13 @@ pub fn tune_malloc() {
             }
             const M_TRIM_THRESHOLD: std::ffi::c_int = -1;
             const M_MMAP_THRESHOLD: std::ffi::c_int = -3;
-            // SAFETY: mallopt only changes allocator parameters; both values are in the
+            const M_ARENA_MAX: std::ffi::c_int = -8;
+            // SAFETY: mallopt only changes allocator parameters; the values are in the
             // documented ranges (a failed call returns 0 and leaves the defaults).
             unsafe {
                 mallopt(M_MMAP_THRESHOLD, 32 << 20);
                 mallopt(M_TRIM_THRESHOLD, std::ffi::c_int::MAX);
+                mallopt(M_ARENA_MAX, 1);
             }
         });
     }
