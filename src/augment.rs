@@ -12,6 +12,8 @@ use crate::bundle::Bundle;
 use crate::orient::TO_Y_UP;
 use rand::Rng;
 
+pub mod warp;
+
 /// Which random rotation training applies to each mesh.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
@@ -68,6 +70,10 @@ pub struct AugmentSettings {
     /// 1 + stretch] (0: none): other body and object proportions than the data set's.
     #[serde(default)]
     pub stretch: f32,
+    /// Last, a random smooth bend whose plane waves each strain the mesh by at most this
+    /// (0: none; [`warp`]): parts placed otherwise than in the data set (other poses).
+    #[serde(default)]
+    pub warp: f32,
 }
 
 impl Default for AugmentSettings {
@@ -79,6 +85,7 @@ impl Default for AugmentSettings {
             rotate: Rotation::default(),
             flip_eigenvectors: true,
             stretch: 0.0,
+            warp: 0.0,
         }
     }
 }
@@ -92,6 +99,7 @@ impl AugmentSettings {
             && self.translate == 0.0
             && !self.flip_eigenvectors
             && self.stretch == 0.0
+            && self.warp == 0.0
     }
 }
 
@@ -179,6 +187,9 @@ pub fn augment(bundle: &mut Bundle, settings: &AugmentSettings, rng: &mut impl R
     if settings.stretch > 0.0 {
         let s = settings.stretch;
         stretch(bundle, [0; 3].map(|_| rng.random_range(1.0 - s..=1.0 + s)));
+    }
+    if settings.warp > 0.0 {
+        warp::random_warp(bundle, settings.warp, rng);
     }
 }
 
@@ -342,6 +353,7 @@ mod tests {
             translate: 0.0,
             flip_eigenvectors: false,
             stretch: 0.0,
+            warp: 0.0,
         };
         let mut turned = 0;
         for _ in 0..20 {

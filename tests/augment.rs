@@ -171,6 +171,16 @@ fn augmentation_keeps_normals_and_eigenvector_columns() {
         let mut rng2 = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
         augment(&mut stretched, &with_stretch, &mut rng2);
         check(&stretched);
+        // ... and with --warp they follow the bent faces.
+        let mut bent = orig.clone();
+        let with_warp = AugmentSettings {
+            warp: 0.3,
+            ..with_stretch
+        };
+        let mut rng3 = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        augment(&mut bent, &with_warp, &mut rng3);
+        check(&bent);
+        assert_ne!(bent.features, stretched.features, "--warp moved nothing");
         for e in 12..d {
             let col = |x: &Bundle| -> Vec<f32> {
                 x.features
@@ -216,6 +226,7 @@ fn stretch_changes_proportions_within_its_range() {
         translate: 0.0,
         flip_eigenvectors: false,
         stretch: 0.2,
+        warp: 0.0,
     };
     let mut spread = 0.0f64;
     for seed in 0..6 {

@@ -87,3 +87,77 @@ fn stop_at_then_resume_keeps_the_runs_settings() {
     let lines = std::fs::read_to_string(run.join("metrics.jsonl")).unwrap();
     assert_eq!(lines.lines().count(), 3);
 }
+
+/// `--val-split` validates on another split of the manifest (here the test split) instead of
+/// a hold-out of the training split; the run keeps it on --resume, and `--warp` is kept too.
+#[test]
+fn val_split_validates_on_that_split_and_resume_keeps_it() {
+    let tmp = tempfile::tempdir().unwrap();
+    let fixture = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("fixtures/vases_mini");
+    let data = tmp.path().join("data");
+    let run = tmp.path().join("run");
+    let (d, r) = (data.to_str().unwrap(), run.to_str().unwrap());
+    met(&["prep", fixture.to_str().unwrap(), "-o", d]);
+    let manifest: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(data.join("manifest.json")).unwrap())
+            .unwrap();
+    let test_split = manifest["splits"]["test"].as_array().unwrap().len();
+    assert!(test_split > 0);
+    let common = [
+        "train",
+        "--data",
+        d,
+        "--out",
+        r,
+        "--epochs",
+        "2",
+        "--batch-size",
+        "2",
+    ];
+    let mut first = common.to_vec();
+    first.extend(["--val-split", "test", "--warp", "0.1", "--stop-at", "1"]);
+    met(&first);
+    let s = state(&run);
+    assert_eq!(s["val_split"], "test");
+    let held_out = s["validation"].as_array().unwrap();
+    assert_eq!(held_out.len(), test_split, "{held_out:?}");
+    assert!(
+        held_out
+            .iter()
+            .all(|v| v.as_str().unwrap().contains("test")),
+        "{held_out:?}"
+    );
+    assert!((s["augment"]["warp"].as_f64().unwrap() - 0.1).abs() < 1e-6);
+    let mut resume = common.to_vec();
+    resume.push("--resume");
+    met(&resume);
+    let s2 = state(&run);
+    assert_eq!(s2["epoch"], 2);
+    assert_eq!(s2["validation"], s["validation"]);
+    assert_eq!(s2["augment"], s["augment"]);
+    let metrics = std::fs::read_to_string(run.join("metrics.jsonl")).unwrap();
+    for line in metrics.lines() {
+        let m: serde_json::Value = serde_json::from_str(line).unwrap();
+        assert!(m["val_accuracy"].as_f64().is_some(), "{line}");
+    }
+    // The training split itself, or a split the manifest lacks, is refused in one line.
+    for (split, says) in [("train", "training split"), ("nope", "nope")] {
+        let out = Command::new(MET)
+            .args([
+                "train",
+                "--data",
+                d,
+                "--out",
+                tmp.path().join("r2").to_str().unwrap(),
+            ])
+            .args(["--epochs", "1", "--val-split", split])
+            .output()
+            .unwrap();
+        assert!(!out.status.success());
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            err.contains(says) && err.trim().lines().count() == 1,
+            "{err}"
+        );
+    }
+}

@@ -85,9 +85,15 @@ pub struct TrainArgs {
     /// Attention implementation for training [default: compact; with --resume: the run's].
     #[arg(long, value_enum)]
     pub attention: Option<Attention>,
-    /// Split of the manifest to train on (6% of it is held out for validation).
+    /// Split of the manifest to train on (6% of it is held out for validation, unless
+    /// --val-split names the validation meshes).
     #[arg(long, default_value = "train")]
     pub split: String,
+    /// Validate on this split of the manifest instead of a 6% hold-out of --split (e.g. a
+    /// family of shapes kept out of training, to choose a recipe for shapes unlike the
+    /// training set's) [default: none; with --resume: the run's].
+    #[arg(long, value_name = "SPLIT")]
+    pub val_split: Option<String>,
     /// Train on the meshes as prepared (no rotation, scaling, translation, sign flips).
     #[arg(long)]
     pub no_augment: bool,
@@ -106,6 +112,11 @@ pub struct TrainArgs {
     /// set's (e.g. people of other builds).
     #[arg(long, default_value_t = 0.0, value_name = "S", value_parser = parse_stretch)]
     pub stretch: f32,
+    /// Random smooth bending: three plane waves of displacement, each straining the mesh by
+    /// at most W (default 0: none), for data whose parts sit otherwise than the training
+    /// set's (e.g. people in other poses).
+    #[arg(long, default_value_t = 0.0, value_name = "W", value_parser = parse_warp)]
+    pub warp: f32,
     /// Keep the sign of every eigenvector column (default: each flipped with probability 1/2).
     #[arg(long)]
     pub no_eigen_flip: bool,
@@ -133,6 +144,7 @@ impl TrainArgs {
             translate: if self.no_translate { 0.0 } else { d.translate },
             flip_eigenvectors: !self.no_eigen_flip,
             stretch: self.stretch,
+            warp: self.warp,
         };
         (!s.is_identity()).then_some(s)
     }
@@ -145,6 +157,16 @@ fn parse_stretch(s: &str) -> std::result::Result<f32, String> {
         Ok(v)
     } else {
         Err(format!("{v}: give 0 (none) to below 0.9"))
+    }
+}
+
+/// `--warp`: a strain that keeps the map one-to-one.
+fn parse_warp(s: &str) -> std::result::Result<f32, String> {
+    let v: f32 = s.parse().map_err(|e| format!("{e}"))?;
+    if (0.0..=0.3).contains(&v) {
+        Ok(v)
+    } else {
+        Err(format!("{v}: give 0 (none) to 0.3"))
     }
 }
 
@@ -189,6 +211,18 @@ fn check_args(args: &TrainArgs) -> Result<()> {
     Ok(())
 }
 
+/// The meshes of `split`, refused when none has a labelled face (`purpose`: "to train on").
+fn labelled_split(data: &PreparedData, split: &str, purpose: &str) -> Result<Vec<Sample>> {
+    let samples = data.load_split(split)?;
+    if !samples.iter().any(|s| s.bundle.has_labels()) {
+        return Err(Error::input(
+            data.manifest_path(),
+            format!("split `{split}` has no labelled faces {purpose}"),
+        ));
+    }
+    Ok(samples)
+}
+
 /// Batch sizes and optimiser settings: the flags, else (with --resume) the run's, else the
 /// defaults. Returns (batch size, micro-batch, AdamW parameters).
 fn batching_and_optimiser(
@@ -229,7 +263,11 @@ struct Run<'a> {
     device: Device,
     workers: Workers,
     manifest_path: PathBuf,
+    /// The meshes of --split, then those of --val-split.
     samples: Vec<Sample>,
+    /// How many of `samples` are --split's.
+    split_len: usize,
+    val_split: Option<String>,
     info: ModelInfo,
     varmap: VarMap,
     model: MeT,
@@ -263,15 +301,22 @@ impl<'a> Run<'a> {
         let device = args.device.device()?;
         let workers = Workers::new(args.jobs, &device)?;
         let data = PreparedData::open(&args.data)?;
-        let samples = data.load_split(&args.split)?;
-        if !samples.iter().any(|s| s.bundle.has_labels()) {
-            return Err(Error::input(
-                data.manifest_path(),
-                format!("split `{}` has no labelled faces to train on", args.split),
-            ));
-        }
         let (last_dir, best_dir) = (args.out.join("last"), args.out.join("best"));
         let resumed = resume_state(args, &last_dir, &best_dir)?;
+        let val_split = args
+            .val_split
+            .clone()
+            .or_else(|| resumed.as_ref().and_then(|st| st.val_split.clone()));
+        let mut samples = labelled_split(&data, &args.split, "to train on")?;
+        let split_len = samples.len();
+        if let Some(v) = &val_split {
+            if *v == args.split {
+                return Err(Error::invalid(format!(
+                    "--val-split {v} is the training split; name another split of the manifest"
+                )));
+            }
+            samples.extend(labelled_split(&data, v, "to validate on")?);
+        }
         let (batch_size, micro, params) = batching_and_optimiser(args, resumed.as_ref())?;
         let info = model_info(args, resumed.is_some(), &last_dir, &data, &samples)?;
         let varmap = VarMap::new();
@@ -287,6 +332,8 @@ impl<'a> Run<'a> {
             workers,
             manifest_path: data.manifest_path(),
             samples,
+            split_len,
+            val_split,
             info,
             varmap,
             model,
@@ -349,10 +396,14 @@ impl<'a> Run<'a> {
         Ok(())
     }
 
-    /// The validation hold-out (6% of the split, by seed) and the training meshes; a resumed
-    /// run must find the same hold-out.
+    /// The validation meshes (--val-split's, else 6% of the split, by seed) and the training
+    /// meshes; a resumed run must find the same validation meshes.
     fn split(&mut self, resumed: Option<&TrainState>) -> Result<()> {
-        self.val_idx = data::validation_indices(self.samples.len(), self.seed);
+        self.val_idx = if self.val_split.is_some() {
+            (self.split_len..self.samples.len()).collect()
+        } else {
+            data::validation_indices(self.split_len, self.seed)
+        };
         self.validation = self
             .val_idx
             .iter()
@@ -364,7 +415,7 @@ impl<'a> Run<'a> {
                 "the training split changed since this run started (validation meshes differ)",
             ));
         }
-        self.train_idx = (0..self.samples.len())
+        self.train_idx = (0..self.split_len)
             .filter(|i| self.val_idx.binary_search(i).is_err())
             .collect();
         Ok(())
@@ -480,6 +531,7 @@ impl<'a> Run<'a> {
             val_accuracy: score,
             best_val_accuracy: self.best,
             validation: self.validation.clone(),
+            val_split: self.val_split.clone(),
             optimizer: self.params,
             batch_size: self.batch_size,
             micro_batch: self.micro,

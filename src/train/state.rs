@@ -20,6 +20,10 @@ pub struct TrainState {
     pub best_val_accuracy: Option<f64>,
     /// Sources of the meshes held out for validation.
     pub validation: Vec<String>,
+    /// The manifest split they came from (`--val-split`); none: a hold-out of the training
+    /// split.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub val_split: Option<String>,
     pub optimizer: AdamWParams,
     pub batch_size: usize,
     pub micro_batch: usize,
