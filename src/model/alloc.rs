@@ -12,10 +12,11 @@
 //!
 //! The mesh-parallel workers each got a glibc arena of their own, and those arenas still gave
 //! pages back (`MADV_DONTNEED`) between steps: with `-j 2` the paper-preset bench step faulted
-//! in about 30 000 pages (120 MB) every step. One arena for the whole process (`M_ARENA_MAX`
-//! 1) brings that to a few hundred and the bench's peak RSS from about 1.42 to 1.20 GiB
-//! (small: 0.22 to 0.19 GiB). The workers allocate a few hundred blocks per op graph, not
-//! per element, so sharing the arena's lock costs nothing measurable (BENCHMARKS.md).
+//! in about 30 000 pages (120 MB) every step. One arena for the whole process
+//! (`M_ARENA_MAX = 1`) brings that to a few hundred and the bench's peak RSS from about
+//! 1.42 to 1.20 GiB (small: 0.22 to 0.19 GiB). The workers allocate a few hundred blocks per
+//! op graph, not per element, so sharing the arena's lock costs nothing measurable
+//! (BENCHMARKS.md).
 
 /// Apply the settings once per process (a no-op off glibc). Process-wide, so the binary's
 /// commands that run the model call it (and benches that measure them), not the library.
