@@ -44,6 +44,9 @@ struct Args {
     /// The `--headings` the model is used with by default, as its eval ran.
     #[arg(long)]
     headings: Option<usize>,
+    /// The `--up-score` the model is used with by default, as its eval ran.
+    #[arg(long)]
+    up_score: Option<String>,
     /// Prepared data set: its test split checks that the f16 weights label as the f32 ones.
     #[arg(long)]
     data: PathBuf,
@@ -55,6 +58,7 @@ fn read(path: &PathBuf) -> anyhow::Result<serde_json::Value> {
 
 fn main() -> anyhow::Result<()> {
     let a = Args::parse();
+
     let eval = read(&a.eval)?;
     let turned = a.eval_turned.as_ref().map(read).transpose()?;
     let card = met::builtin::Card {
@@ -72,6 +76,7 @@ fn main() -> anyhow::Result<()> {
         f16_label_agreement: None,
         up: a.up,
         headings: a.headings,
+        up_score: a.up_score,
     };
     let classes = a
         .classes

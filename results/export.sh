@@ -4,7 +4,7 @@
 # checked against f32 on the test split).
 #   results/export.sh SET NAME "DESCRIPTION" CLASSES|- EPOCHS "TRAIN COMMAND" [WORK]
 # UP=auto (or z) scores the test split with that `--up` and makes it the model's default;
-# HEADINGS=K the same for `--headings`.
+# HEADINGS=K and UP_SCORE=shares the same for `--headings` and `--up-score`.
 set -euo pipefail
 set_name=$1 name=$2 description=$3 classes=$4 epochs=$5 command=$6 work=${7:-work}
 MET=${MET:-target/release/met}
@@ -14,6 +14,7 @@ mkdir -p "results/$set_name"
 usage_args=()
 [ -n "${UP:-}" ] && usage_args=(--up "$UP")
 [ -n "${HEADINGS:-}" ] && usage_args+=(--headings "$HEADINGS")
+[ -n "${UP_SCORE:-}" ] && usage_args+=(--up-score "$UP_SCORE")
 "$MET" eval --data "$data" --model "$run" "${usage_args[@]}" > "results/$set_name/eval.json" 2> "results/$set_name/eval.txt"
 "$MET" eval --data "$data" --model "$run" "${usage_args[@]}" --turn > "results/$set_name/eval_turned.json" 2> "results/$set_name/eval_turned.txt"
 cp "$run/metrics.jsonl" "results/$set_name/metrics.jsonl"

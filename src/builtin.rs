@@ -49,6 +49,10 @@ pub struct Card {
     /// and the one its test accuracy was measured with (absent: 1, the mesh as given).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub headings: Option<usize>,
+    /// The `--up-score` of `met predict` and `met eval` with this model when none is given
+    /// ("shares"; absent: confidence).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub up_score: Option<String>,
 }
 
 /// How `met predict` and `met eval` use a model when the flags leave it open.
@@ -58,6 +62,8 @@ pub struct Usage {
     pub up: crate::orient::UpAxis,
     /// `--headings`
     pub headings: usize,
+    /// `--up-score`
+    pub up_score: crate::orient::UpScore,
 }
 
 /// The [`Usage`] of `--model arg`: the built-in model's card's, else y up and one heading
@@ -70,8 +76,17 @@ pub fn default_usage(arg: &str) -> Usage {
         .and_then(|c| c.up.as_deref())
         .and_then(|u| crate::orient::UpAxis::from_str(u, true).ok())
         .unwrap_or_default();
+    let up_score = card
+        .as_ref()
+        .and_then(|c| c.up_score.as_deref())
+        .and_then(|u| crate::orient::UpScore::from_str(u, true).ok())
+        .unwrap_or_default();
     let headings = card.and_then(|c| c.headings).unwrap_or(1);
-    Usage { up, headings }
+    Usage {
+        up,
+        headings,
+        up_score,
+    }
 }
 
 /// Every built-in model, sorted by name.
@@ -198,6 +213,9 @@ fn usage_line(c: &Card) -> String {
     }
     if let Some(k) = c.headings.filter(|&k| k != 1) {
         flags.push(format!("--headings {k}"));
+    }
+    if let Some(u) = &c.up_score {
+        flags.push(format!("--up-score {u}"));
     }
     if flags.is_empty() {
         String::new()

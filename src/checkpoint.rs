@@ -38,6 +38,10 @@ pub struct ModelInfo {
     pub classes: Vec<String>,
     /// Attention the model was trained with; eval and predict use it unless told otherwise.
     pub attention: Attention,
+    /// Each class's share of a training mesh's labelled area, averaged over the training
+    /// split (written by `met train`): `--up auto` weighs it ([`crate::orient::up_score`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub class_area: Option<Vec<f64>>,
 }
 
 impl ModelInfo {
@@ -54,6 +58,20 @@ impl ModelInfo {
             prep,
             classes,
             attention,
+            class_area: None,
+        }
+    }
+
+    /// The class shares `--up auto` weighs under `score` (none for confidence alone); refused
+    /// for a model without them.
+    pub fn up_shares(&self, score: crate::orient::UpScore) -> Result<Option<&[f64]>> {
+        match (score, &self.class_area) {
+            (crate::orient::UpScore::Confidence, _) => Ok(None),
+            (crate::orient::UpScore::Shares, Some(s)) => Ok(Some(s)),
+            (crate::orient::UpScore::Shares, None) => Err(Error::invalid(
+                "--up-score shares: the model's config.json has no class_area (models trained \
+                 before met train recorded it: add it with `cargo run --example class_area`)",
+            )),
         }
     }
 
@@ -252,7 +270,42 @@ pub fn parse_info(text: &str, path: &Path) -> Result<ModelInfo> {
             info.model.num_classes
         )));
     }
+    if let Some(shares) = &info.class_area {
+        let sum: f64 = shares.iter().sum();
+        let fine = shares.len() == info.classes.len()
+            && shares.iter().all(|x| (0.0..=1.0).contains(x))
+            && (sum - 1.0).abs() < 1e-3;
+        if !fine {
+            return Err(bad(format!(
+                "class_area must hold {} shares in [0, 1] summing to 1",
+                info.classes.len()
+            )));
+        }
+    }
     Ok(info)
+}
+
+/// Each class's share of a mesh's labelled area, averaged over `bundles` (`classes` shares;
+/// `None` without a labelled face). The [`ModelInfo::class_area`] of a run.
+pub fn class_area(bundles: &[&crate::bundle::Bundle], classes: usize) -> Option<Vec<f64>> {
+    let mut mean = vec![0.0f64; classes];
+    let mut meshes = 0usize;
+    for b in bundles {
+        let mut shares = vec![0.0f64; classes];
+        for (&l, &a) in b.labels.iter().zip(&b.area).take(b.num_faces()) {
+            if let Some(x) = usize::try_from(l).ok().and_then(|l| shares.get_mut(l)) {
+                *x += a as f64;
+            }
+        }
+        let total: f64 = shares.iter().sum();
+        if total > 0.0 {
+            meshes += 1;
+            for (m, x) in mean.iter_mut().zip(&shares) {
+                *m += x / total;
+            }
+        }
+    }
+    (meshes > 0).then(|| mean.iter().map(|m| m / meshes as f64).collect())
 }
 
 /// Read a safetensors file (header first, at most [`MAX_WEIGHTS_BYTES`]) into named F32

@@ -8,7 +8,7 @@ use crate::device::DeviceArg;
 use crate::error::{Error, Result};
 use crate::metrics::{self, MeshPrediction, Metrics, Summary};
 use crate::model::{Attention, Batch, MeT};
-use crate::orient::{Up, UpAxis};
+use crate::orient::{Up, UpAxis, UpScore};
 use crate::parallel::Workers;
 use candle_core::Device;
 use std::path::{Path, PathBuf};
@@ -46,6 +46,10 @@ pub struct EvalArgs {
     /// [default: the built-in model's (auto for human), else y]
     #[arg(long, value_enum)]
     pub up: Option<UpAxis>,
+    /// How --up auto rates each orientation. [default: the built-in model's (shares for
+    /// human), else confidence]
+    #[arg(long, value_enum)]
+    pub up_score: Option<UpScore>,
     /// Seed of the --turn angles (mesh i of the split gets the i-th angle).
     #[arg(long, default_value_t = 0)]
     pub turn_seed: u64,
@@ -154,7 +158,11 @@ pub fn evaluate(args: &EvalArgs) -> Result<EvalReport> {
         headings: headings_averaged,
     };
     let (scores, found) = if up == UpAxis::Auto {
-        score_auto_up(&loaded.model, &bundles, &headings, &how, &device, &workers)?
+        let auto = AutoUp {
+            headings: &headings,
+            class_area: info.up_shares(args.up_score.unwrap_or(usage.up_score))?,
+        };
+        score_auto_up(&loaded.model, &bundles, &auto, &how, &device, &workers)?
     } else {
         let s = score_with(&loaded.model, &bundles, &how, &device, &workers)?;
         (s, Vec::new())
@@ -487,13 +495,21 @@ fn score_chunk(
         .collect())
 }
 
+/// What `--up auto` needs besides the model and meshes.
+pub struct AutoUp<'a> {
+    /// Empty, or one angle per mesh: each candidate is turned by it about its up axis after.
+    pub headings: &'a [f64],
+    /// The model's [`crate::checkpoint::ModelInfo::class_area`] ([`crate::orient::up_score`]).
+    pub class_area: Option<&'a [f64]>,
+}
+
 /// [`score`] with `--up auto`: every mesh scored with each of the six signed axes turned to
-/// up, keeping per mesh the most confident; returns the scores and the axis kept per mesh.
-/// `headings` (empty, or one angle per mesh) turns each candidate about its up axis after.
+/// up, keeping per mesh the best by [`crate::orient::up_score`]; returns the scores and the
+/// axis kept per mesh.
 pub fn score_auto_up(
     model: &MeT,
     bundles: &[&Bundle],
-    headings: &[f64],
+    auto: &AutoUp,
     how: &Scoring,
     device: &Device,
     workers: &Workers,
@@ -505,7 +521,7 @@ pub fn score_auto_up(
             .enumerate()
             .map(|(i, b)| {
                 let mut b = crate::augment::turned(b, &up.to_y_up());
-                if let Some(&angle) = headings.get(i) {
+                if let Some(&angle) = auto.headings.get(i) {
                     crate::augment::turn_about_up(&mut b, angle);
                 }
                 b
@@ -521,8 +537,15 @@ pub fn score_auto_up(
     };
     let (mut loss_sum, mut loss_n, mut found) = (0.0, 0usize, Vec::new());
     for (i, b) in bundles.iter().enumerate() {
-        let conf: Vec<f64> = tries.iter().map(|t| t[i].confidence).collect();
-        let k = crate::orient::most_confident(&conf);
+        let f = b.num_faces();
+        let rated: Vec<f64> = tries
+            .iter()
+            .map(|t| {
+                let p = &t[i].predicted[..f];
+                crate::orient::up_score(t[i].confidence, p, &b.area[..f], auto.class_area)
+            })
+            .collect();
+        let k = crate::orient::most_confident(&rated);
         let out = std::mem::replace(
             &mut tries[k][i],
             Scored {
@@ -532,7 +555,6 @@ pub fn score_auto_up(
                 confidence: 0.0,
             },
         );
-        let f = b.num_faces();
         scores.metrics.add(&MeshPrediction {
             labels: &b.labels[..f],
             predicted: &out.predicted[..f],

@@ -1,8 +1,10 @@
 //! Which way is up. A mesh file may use any signed coordinate axis as up (OBJ/glTF y, STL/CAD
 //! z, some scanners x, or a model upside down); the built-in models were trained y-up.
 //! [`Up`] names the six and turns each to +y; `--up auto` ([`most_confident`]) labels a mesh
-//! in all six and keeps the orientation the model is most sure of: an upright model labels an
-//! upside-down or lying body with much flatter probabilities than the upright one.
+//! in all six and keeps the orientation the model is most sure of ([`up_score`]): an upright
+//! model labels an upside-down or lying body with much flatter probabilities than the upright
+//! one, or, where the model knows its classes' share of the training meshes' area, with parts
+//! of the wrong sizes.
 
 /// Rotations (row-major, det +1: no mirror) that turn each signed axis to +y, in the order
 /// [`Up::ALL`] lists them. `--rotate axes` draws from this table by index, so its order is
@@ -76,6 +78,17 @@ impl UpAxis {
     }
 }
 
+/// `--up-score`: how `--up auto` rates each orientation's labelling.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
+pub enum UpScore {
+    /// The area-weighted mean top-class probability ([`confidence`]).
+    #[default]
+    Confidence,
+    /// The same, less half the L1 distance between the class shares of the mesh's area and
+    /// the model's `class_area` (the training meshes'): [`up_score`].
+    Shares,
+}
+
 /// How sure a model is of a mesh's labels: the area-weighted mean, over the real faces, of
 /// each face's largest class probability (1: every face certain; 1/C: no idea).
 /// probs: [faces][classes]; area: [faces].
@@ -100,6 +113,39 @@ pub fn area_mean(values: &[f32], area: &[f32]) -> f64 {
     } else {
         0.0
     }
+}
+
+/// How `--up auto` rates one orientation's labelling: its [`confidence`], less half the L1
+/// distance between the share of the mesh's area each class got (`predicted`: [faces], `area`:
+/// [faces]) and `class_area`, the classes' mean shares in the training meshes, where the model
+/// has them. A body stood on its head is labelled with feet that are as large as the torso,
+/// or none at all, however sure the model is of it; the distance is 0 for a labelling of the
+/// training set's proportions and at most 2 (no class in common).
+pub fn up_score(
+    confidence: f64,
+    predicted: &[u32],
+    area: &[f32],
+    class_area: Option<&[f64]>,
+) -> f64 {
+    let Some(prior) = class_area else {
+        return confidence;
+    };
+    let mut shares = vec![0.0f64; prior.len()];
+    for (&c, &a) in predicted.iter().zip(area) {
+        if let Some(s) = shares.get_mut(c as usize) {
+            *s += a as f64;
+        }
+    }
+    let total: f64 = shares.iter().sum();
+    if total <= 0.0 {
+        return confidence;
+    }
+    let distance: f64 = shares
+        .iter()
+        .zip(prior)
+        .map(|(s, p)| (s / total - p).abs())
+        .sum();
+    confidence - 0.5 * distance
 }
 
 /// The index of the most confident of `scores` (the first on a tie).
@@ -144,5 +190,17 @@ mod tests {
         assert!((confidence(&probs, &[3.0, 1.0]) - 0.875).abs() < 1e-12);
         assert_eq!(confidence(&probs, &[0.0, 0.0]), 0.0);
         assert_eq!(most_confident(&[0.5, 0.9, 0.9, 0.1]), 1);
+    }
+
+    #[test]
+    fn up_score_takes_off_half_the_distance_to_the_class_shares() {
+        // Faces of area 1, 1, 2: classes 0, 0, 1 hold half the area each.
+        let (predicted, area) = ([0, 0, 1], [1.0, 1.0, 2.0]);
+        assert_eq!(up_score(0.9, &predicted, &area, None), 0.9);
+        let same = up_score(0.9, &predicted, &area, Some(&[0.5, 0.5]));
+        assert!((same - 0.9).abs() < 1e-12);
+        // Shares (0.5, 0.5) against (0.9, 0.1): L1 distance 0.8.
+        let off = up_score(0.9, &predicted, &area, Some(&[0.9, 0.1]));
+        assert!((off - 0.5).abs() < 1e-12, "{off}");
     }
 }

@@ -39,6 +39,11 @@ pub struct PredictArgs {
     /// [default: the built-in model's (auto for human), else y]
     #[arg(long, value_enum)]
     pub up: Option<UpAxis>,
+    /// How --up auto rates each orientation: confidence, or shares (confidence less the
+    /// distance of the class shares of the mesh's area from the training meshes'). [default:
+    /// the built-in model's (shares for human), else confidence]
+    #[arg(long, value_enum)]
+    pub up_score: Option<crate::orient::UpScore>,
     /// Label the mesh with the mean of the model's class probabilities over this many
     /// headings about the up axis (0, 360/K, ... degrees; K forward passes): labels that do
     /// not depend on which way the mesh faces. [default: the built-in model's (4 for human),
@@ -126,6 +131,8 @@ pub struct Predictor {
     up: UpAxis,
     /// Headings whose probabilities are averaged (1: the mesh as given).
     headings: usize,
+    /// The class shares `--up auto` weighs (`--up-score shares`).
+    class_area: Option<Vec<f64>>,
     attention: Option<Attention>,
     probabilities: bool,
 }
@@ -138,11 +145,14 @@ impl Predictor {
         let headings = args.headings.unwrap_or(usage.headings);
         crate::eval::check_headings(headings)?;
         let loaded = crate::builtin::load_model(&args.model, &device)?;
+        let up_score = args.up_score.unwrap_or(usage.up_score);
+        let class_area = loaded.info.up_shares(up_score)?.map(<[f64]>::to_vec);
         Ok(Self {
             loaded,
             device,
             up: args.up.unwrap_or(usage.up),
             headings,
+            class_area,
             attention: args.attention,
             probabilities: args.probabilities,
         })
@@ -181,9 +191,7 @@ impl Predictor {
         let attention = self.attention.unwrap_or(info.attention);
         let model = &self.loaded.model;
         let (probs, found) = match self.up {
-            UpAxis::Auto => {
-                most_confident_up(model, bundle, attention, self.headings, &self.device)?
-            }
+            UpAxis::Auto => self.most_confident_up(bundle, attention)?,
             _ => (
                 face_probabilities(model, &[bundle], attention, self.headings, &self.device)?
                     .remove(0),
@@ -203,6 +211,47 @@ impl Predictor {
     }
 }
 
+impl Predictor {
+    /// `--up auto`: the probabilities ([N][C]) of `bundle` turned to each candidate up axis,
+    /// in one batch per heading, and the axis whose labelling rates best
+    /// ([`crate::orient::up_score`]).
+    fn most_confident_up(
+        &self,
+        bundle: &Bundle,
+        attention: Attention,
+    ) -> Result<(Vec<Vec<f32>>, Option<Up>)> {
+        let turned: Vec<Bundle> = Up::ALL
+            .iter()
+            .map(|u| crate::augment::turned(bundle, &u.to_y_up()))
+            .collect();
+        let refs: Vec<&Bundle> = turned.iter().collect();
+        let model = &self.loaded.model;
+        let mut probs = face_probabilities(model, &refs, attention, self.headings, &self.device)?;
+        let (f, area) = (bundle.num_faces(), &bundle.area[..bundle.num_faces()]);
+        let scores: Vec<f64> = probs
+            .iter()
+            .map(|p| {
+                let predicted: Vec<u32> = p[..f].iter().map(|row| argmax(row)).collect();
+                let confidence = crate::orient::confidence(&p[..f], area);
+                crate::orient::up_score(confidence, &predicted, area, self.class_area.as_deref())
+            })
+            .collect();
+        let best = crate::orient::most_confident(&scores);
+        Ok((probs.swap_remove(best), Some(Up::ALL[best])))
+    }
+}
+
+/// The index of the largest of `p` (the first on a tie).
+fn argmax(p: &[f32]) -> u32 {
+    p.iter()
+        .enumerate()
+        .fold(
+            (0, f32::NEG_INFINITY),
+            |acc, (i, &v)| if v > acc.1 { (i, v) } else { acc },
+        )
+        .0 as u32
+}
+
 /// Labels of the input faces from the per-row probabilities ([N][C]) of a prepared mesh.
 fn input_labels(
     probs: &[Vec<f32>],
@@ -211,18 +260,7 @@ fn input_labels(
     with_probabilities: bool,
 ) -> Result<Labels> {
     let f = prepared.bundle.num_faces();
-    let best: Vec<u32> = probs[..f]
-        .iter()
-        .map(|p| {
-            p.iter()
-                .enumerate()
-                .fold(
-                    (0, f32::NEG_INFINITY),
-                    |acc, (i, &v)| if v > acc.1 { (i, v) } else { acc },
-                )
-                .0 as u32
-        })
-        .collect();
+    let best: Vec<u32> = probs[..f].iter().map(|p| argmax(p)).collect();
     let n_in = prepared.input.faces.len();
     if prepared.input_to_face.len() != n_in {
         return Err(Error::input(
@@ -272,30 +310,6 @@ fn face_probabilities(
     let logits = crate::eval::chunk_logits(model, bundles, attention, headings, device)?;
     let probs = candle_nn::ops::softmax_last_dim(&logits)?;
     Ok(probs.to_vec3::<f32>()?)
-}
-
-/// `--up auto`: the probabilities ([N][C]) of `bundle` turned to each candidate up axis, in
-/// one batch, and the axis whose labelling the model is most confident of.
-fn most_confident_up(
-    model: &crate::model::MeT,
-    bundle: &Bundle,
-    attention: Attention,
-    headings: usize,
-    device: &candle_core::Device,
-) -> Result<(Vec<Vec<f32>>, Option<Up>)> {
-    let turned: Vec<Bundle> = Up::ALL
-        .iter()
-        .map(|u| crate::augment::turned(bundle, &u.to_y_up()))
-        .collect();
-    let refs: Vec<&Bundle> = turned.iter().collect();
-    let mut probs = face_probabilities(model, &refs, attention, headings, device)?;
-    let f = bundle.num_faces();
-    let scores: Vec<f64> = probs
-        .iter()
-        .map(|p| crate::orient::confidence(&p[..f], &bundle.area[..f]))
-        .collect();
-    let best = crate::orient::most_confident(&scores);
-    Ok((probs.swap_remove(best), Some(Up::ALL[best])))
 }
 
 /// The files written for one mesh.

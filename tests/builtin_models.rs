@@ -463,3 +463,35 @@ fn f16_human_labels_equal_f32_labels() {
     let agreement = met::builtin::label_agreement(&a, &b, &bundles, &device).unwrap();
     assert!(agreement >= 0.999, "{agreement}");
 }
+
+/// `--up-score shares` needs the class shares of the training area in the model's
+/// config.json (`met train` writes them; the COSEG built-ins predate that): without them it
+/// is refused in one line that says how to add them.
+#[test]
+fn up_score_shares_needs_the_models_class_area() {
+    let mesh = root().join("fixtures/meshcnn/coseg_vases/test");
+    let first = std::fs::read_dir(&mesh)
+        .unwrap()
+        .next()
+        .unwrap()
+        .unwrap()
+        .path();
+    let r = met(&[
+        "predict",
+        first.to_str().unwrap(),
+        "--model",
+        "vases",
+        "--up",
+        "auto",
+        "--up-score",
+        "shares",
+        "-o",
+        "x.json",
+    ]);
+    assert!(!r.status.success());
+    let err = String::from_utf8(r.stderr).unwrap();
+    assert!(
+        err.contains("class_area") && err.trim().lines().count() == 1,
+        "{err}"
+    );
+}

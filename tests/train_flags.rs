@@ -128,6 +128,21 @@ fn val_split_validates_on_that_split_and_resume_keeps_it() {
         "{held_out:?}"
     );
     assert!((s["augment"]["warp"].as_f64().unwrap() - 0.1).abs() < 1e-6);
+    // The model records its classes' mean shares of the training area (for --up auto).
+    let config: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("last/config.json")).unwrap())
+            .unwrap();
+    let shares: Vec<f64> = config["class_area"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
+    assert_eq!(shares.len(), config["classes"].as_array().unwrap().len());
+    assert!(
+        (shares.iter().sum::<f64>() - 1.0).abs() < 1e-9,
+        "{shares:?}"
+    );
     let mut resume = common.to_vec();
     resume.push("--resume");
     met(&resume);

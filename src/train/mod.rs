@@ -318,7 +318,11 @@ impl<'a> Run<'a> {
             samples.extend(labelled_split(&data, v, "to validate on")?);
         }
         let (batch_size, micro, params) = batching_and_optimiser(args, resumed.as_ref())?;
-        let info = model_info(args, resumed.is_some(), &last_dir, &data, &samples)?;
+        let mut info = model_info(args, resumed.is_some(), &last_dir, &data, &samples)?;
+        if info.class_area.is_none() {
+            let split: Vec<&Bundle> = samples[..split_len].iter().map(|s| &s.bundle).collect();
+            info.class_area = checkpoint::class_area(&split, info.classes.len());
+        }
         let varmap = VarMap::new();
         let model = MeT::new(
             &info.model,
