@@ -10,17 +10,20 @@ set_name=$1 name=$2 description=$3 classes=$4 epochs=$5 command=$6 work=${7:-wor
 MET=${MET:-target/release/met}
 export CANDLE_NUM_THREADS=${CANDLE_NUM_THREADS:-1}
 run=$work/runs/$set_name data=$work/prep/$set_name
+# CHECKPOINT=last exports the run's last epoch (default: best/, the best validation epoch).
+model=$run
+[ -n "${CHECKPOINT:-}" ] && model=$run/$CHECKPOINT
 mkdir -p "results/$set_name"
 usage_args=()
 [ -n "${UP:-}" ] && usage_args=(--up "$UP")
 [ -n "${HEADINGS:-}" ] && usage_args+=(--headings "$HEADINGS")
 [ -n "${UP_SCORE:-}" ] && usage_args+=(--up-score "$UP_SCORE")
-"$MET" eval --data "$data" --model "$run" "${usage_args[@]}" > "results/$set_name/eval.json" 2> "results/$set_name/eval.txt"
-"$MET" eval --data "$data" --model "$run" "${usage_args[@]}" --turn > "results/$set_name/eval_turned.json" 2> "results/$set_name/eval_turned.txt"
+"$MET" eval --data "$data" --model "$model" "${usage_args[@]}" > "results/$set_name/eval.json" 2> "results/$set_name/eval.txt"
+"$MET" eval --data "$data" --model "$model" "${usage_args[@]}" --turn > "results/$set_name/eval_turned.json" 2> "results/$set_name/eval_turned.txt"
 cp "$run/metrics.jsonl" "results/$set_name/metrics.jsonl"
 class_args=()
 [ "$classes" != "-" ] && class_args=(--classes "$classes")
-target/release/examples/export_builtin --run "$run" --name "$name" --data-set "$set_name" \
+target/release/examples/export_builtin --run "$model" --name "$name" --data-set "$set_name" \
   --description "$description" "${class_args[@]}" --eval "results/$set_name/eval.json" \
   --eval-turned "results/$set_name/eval_turned.json" --epochs "$epochs" --preset small \
   --command "$command" --data "$data" --out "models/$name" "${usage_args[@]}"

@@ -111,7 +111,7 @@ fn coseg_builtins_label_their_fixture_meshes() {
 /// Every built-in model (the f16 weights compiled into the binary) scores each fixture test
 /// mesh as the committed `results/<set>/eval.json` (the f32 run's `met eval` on the whole test
 /// split) says, within half a point: what the README's table claims is what the binary does.
-/// (The human model is below the paper on these SHREC meshes, 69-85%; this pins it.)
+/// (The human model is below the paper on these SHREC meshes, 75-86%; this pins it.)
 #[test]
 fn builtins_reproduce_the_committed_per_mesh_scores() {
     let tmp = tempfile::tempdir().unwrap();
@@ -132,8 +132,8 @@ fn builtins_reproduce_the_committed_per_mesh_scores() {
 }
 
 /// The human model labels meshes of its training distribution (two fixture training meshes)
-/// at 90% or more, as its validation accuracy (94%) says; the SHREC test meshes, other people
-/// in other poses, are its weakness (69-85% on the three fixtures, above).
+/// at 90% or more, as its validation accuracy (93%) says; the SHREC test meshes, other people
+/// in other poses, are its weakness (75-86% on the three fixtures, above).
 #[test]
 fn human_builtin_labels_its_training_fixture_meshes() {
     let tmp = tempfile::tempdir().unwrap();
