@@ -101,7 +101,33 @@ train coseg_aliens "${base[@]}" --rotate up --stretch 0.15 --epochs 150
 #     (53.42% test), trained by
 #       train_old human_seg "${base[@]}" --rotate axes --epochs 12
 #       train human_seg --resume --epochs 30 -j 1      (met at 9795a4b)
-train human_seg "${base[@]}" --rotate up --stretch 0.15 --epochs 100 -j 1
+#   (the whole 100-epoch run, best validation epoch 78: 94.17% validation, 70.95% test; the
+#   built-in model of 3d9b932: this line without --stop-at)
+#
+# HELD-OUT PEOPLE: that validation split holds meshes of the training subjects, so it could
+# not see what the test split (other people, in other poses) asks. The Adobe characters (41
+# meshes, one per person, toon and game figures among them) are held out as validation
+# instead (examples/split_family, met train --val-split) to choose the recipe (met at
+# b670b72, -j 1, two runs side by side):
+cargo build --release --example split_family
+target/release/examples/split_family --data "$WORK/prep/human_seg" --out "$WORK/prep/human_fd" \
+  --prefix adobe__ --name val_adobe
+fd=(--data "$WORK/prep/human_fd" --val-split val_adobe "${base[@]}" --rotate up --epochs 100 -j 1)
+"$MET" train "${fd[@]}" --stretch 0.15 --out "$WORK/runs/human_fd_a"
+#   81.64% at epoch 37, then down to 78.07% at epoch 78 and 78.24% at 100: after epoch ~40
+#   the model learns the training people, not people.
+#   --warp 0.2 (smooth random bends; stopped after 37 epochs, 3-5 points below at every
+#   epoch from 17 on: best 77.24%) and --stretch 0.3 (stopped after 64 epochs, best 80.25% at
+#   31) did not beat it:
+#   "$MET" train "${fd[@]}" --stretch 0.15 --warp 0.2 --out "$WORK/runs/human_fd_b"
+#   "$MET" train "${fd[@]}" --stretch 0.3 --out "$WORK/runs/human_fd_c"
+#   With --up auto on val_adobe the epoch-37 model stood 3 of the 41 upside down (77.75%);
+#   --up-score shares (confidence less the distance of the class shares of the area from the
+#   training meshes') stood 1 (80.92%), and was chosen. --headings 4: 77.67% / 80.83%.
+# So the built-in model is the same run as above stopped at epoch 37 (its first 37 epochs are
+# those of the 100-epoch run, bit for bit), kept as its last/ checkpoint (CHECKPOINT=last),
+# 92.91% on the old validation split (with --up auto --headings 4 --up-score shares).
+train human_seg "${base[@]}" --rotate up --stretch 0.15 --epochs 100 --stop-at 37 -j 1
 
 # Scores on the test split (as it is, and every test mesh turned by a random angle about y),
 # metrics.jsonl, and the built-in models (f16, checked against f32 on the test split).
@@ -110,6 +136,7 @@ results/export.sh coseg_chairs chairs "COSEG chairs (large set): back, seat, leg
 results/export.sh coseg_vases vases "COSEG vases (large set): four parts, top to bottom" - 150 "see results/run.sh (coseg_vases)" "$WORK"
 results/export.sh coseg_aliens aliens "COSEG tele-aliens: four parts" - 150 "see results/run.sh (coseg_aliens)" "$WORK"
 # The human model labels each mesh as the mean over 4 headings (HEADINGS=4, its default
-# --headings), chosen on validation with --up auto: 94.25% against 94.21% with 1 heading and
-# 94.24% with 8.
-UP=auto HEADINGS=4 results/export.sh human_seg human "Human bodies (Maron et al. 2017): eight parts" "head,hand,lower arm,upper arm,torso,upper leg,lower leg,foot" 100 "see results/run.sh (human_seg)" "$WORK"
+# --headings): labels that do not depend on heading. On the old validation split, with the
+# epoch-78 model and --up auto: 94.25% against 94.21% with 1 heading and 94.24% with 8; on
+# val_adobe (above) 0.09 points lower than 1 heading.
+CHECKPOINT=last UP=auto HEADINGS=4 UP_SCORE=shares results/export.sh human_seg human "Human bodies (Maron et al. 2017): eight parts" "head,hand,lower arm,upper arm,torso,upper leg,lower leg,foot" 37 "see results/run.sh (human_seg)" "$WORK"
