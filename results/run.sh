@@ -121,6 +121,9 @@ fd=(--data "$WORK/prep/human_fd" --val-split val_adobe "${base[@]}" --rotate up 
 #   31) did not beat it:
 #   "$MET" train "${fd[@]}" --stretch 0.15 --warp 0.2 --out "$WORK/runs/human_fd_b"
 #   "$MET" train "${fd[@]}" --stretch 0.3 --out "$WORK/runs/human_fd_c"
+#   Nor did shorter cosine schedules (met at 248b5ba): --epochs 25, best 78.84% (epoch 14);
+#   --epochs 40, best 79.47% (epoch 20):
+#   "$MET" train "${fd[@]/100/25}" --stretch 0.15 --out "$WORK/runs/human_fd_e25"
 #   With --up auto on val_adobe the epoch-37 model stood 3 of the 41 upside down (77.75%);
 #   --up-score shares (confidence less the distance of the class shares of the area from the
 #   training meshes') stood 1 (80.92%), and was chosen. --headings 4: 77.67% / 80.83%.
