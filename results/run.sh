@@ -112,18 +112,18 @@ train coseg_aliens "${base[@]}" --rotate up --stretch 0.15 --epochs 150
 cargo build --release --example split_family
 target/release/examples/split_family --data "$WORK/prep/human_seg" --out "$WORK/prep/human_fd" \
   --prefix adobe__ --name val_adobe
-fd=(--data "$WORK/prep/human_fd" --val-split val_adobe "${base[@]}" --rotate up --epochs 100 -j 1)
-"$MET" train "${fd[@]}" --stretch 0.15 --out "$WORK/runs/human_fd_a"
+fd=(--data "$WORK/prep/human_fd" --val-split val_adobe "${base[@]}" --rotate up -j 1)
+"$MET" train "${fd[@]}" --epochs 100 --stretch 0.15 --out "$WORK/runs/human_fd_a"
 #   81.64% at epoch 37, then down to 78.07% at epoch 78 and 78.24% at 100: after epoch ~40
 #   the model learns the training people, not people.
 #   --warp 0.2 (smooth random bends; stopped after 37 epochs, 3-5 points below at every
 #   epoch from 17 on: best 77.24%) and --stretch 0.3 (stopped after 64 epochs, best 80.25% at
 #   31) did not beat it:
-#   "$MET" train "${fd[@]}" --stretch 0.15 --warp 0.2 --out "$WORK/runs/human_fd_b"
-#   "$MET" train "${fd[@]}" --stretch 0.3 --out "$WORK/runs/human_fd_c"
+#   "$MET" train "${fd[@]}" --epochs 100 --stretch 0.15 --warp 0.2 --out "$WORK/runs/human_fd_b"
+#   "$MET" train "${fd[@]}" --epochs 100 --stretch 0.3 --out "$WORK/runs/human_fd_c"
 #   Nor did shorter cosine schedules (met at 248b5ba): --epochs 25, best 78.84% (epoch 14);
 #   --epochs 40, best 79.47% (epoch 20):
-#   "$MET" train "${fd[@]/100/25}" --stretch 0.15 --out "$WORK/runs/human_fd_e25"
+#   "$MET" train "${fd[@]}" --epochs 25 --stretch 0.15 --out "$WORK/runs/human_fd_e25"
 #   With --up auto on val_adobe the epoch-37 model stood 3 of the 41 upside down (77.75%);
 #   --up-score shares (confidence less the distance of the class shares of the area from the
 #   training meshes') stood 1 (80.92%), and was chosen. --headings 4: 77.67% / 80.83%.
