@@ -25,14 +25,24 @@ fn state(run: &Path) -> serde_json::Value {
     serde_json::from_str(&text).unwrap()
 }
 
+/// fixtures/vases_mini prepared into `dir`/data; returns (data, `dir`/run).
+fn prepared_vases_mini(dir: &Path) -> (PathBuf, PathBuf) {
+    let fixture = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("fixtures/vases_mini");
+    let data = dir.join("data");
+    met(&[
+        "prep",
+        fixture.to_str().unwrap(),
+        "-o",
+        data.to_str().unwrap(),
+    ]);
+    (data, dir.join("run"))
+}
+
 #[test]
 fn stop_at_then_resume_keeps_the_runs_settings() {
     let tmp = tempfile::tempdir().unwrap();
-    let fixture = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("fixtures/vases_mini");
-    let data = tmp.path().join("data");
-    let run = tmp.path().join("run");
+    let (data, run) = prepared_vases_mini(tmp.path());
     let (d, r) = (data.to_str().unwrap(), run.to_str().unwrap());
-    met(&["prep", fixture.to_str().unwrap(), "-o", d]);
     met(&[
         "train",
         "--data",
@@ -93,11 +103,8 @@ fn stop_at_then_resume_keeps_the_runs_settings() {
 #[test]
 fn val_split_validates_on_that_split_and_resume_keeps_it() {
     let tmp = tempfile::tempdir().unwrap();
-    let fixture = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("fixtures/vases_mini");
-    let data = tmp.path().join("data");
-    let run = tmp.path().join("run");
+    let (data, run) = prepared_vases_mini(tmp.path());
     let (d, r) = (data.to_str().unwrap(), run.to_str().unwrap());
-    met(&["prep", fixture.to_str().unwrap(), "-o", d]);
     let manifest: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(data.join("manifest.json")).unwrap())
             .unwrap();
