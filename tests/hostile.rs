@@ -270,6 +270,28 @@ fn absurd_sizes_are_refused_before_allocating() {
         fails_with(&o, &["config.json"]);
     }
 
+    // A class_area (for --up auto) of the wrong length, out of [0, 1], or not summing to 1.
+    let (model, mut info, _) = tiny_model(dir.path(), small_prep());
+    let classes = info.classes.len();
+    for bad in [
+        vec![1.0],
+        vec![2.0; classes],
+        vec![f64::NAN; classes],
+        vec![0.0; classes],
+    ] {
+        info.class_area = Some(bad);
+        met::atomic::write_json(&model.join("config.json"), &info).unwrap();
+        let o = met(&[
+            "predict",
+            s(&mesh),
+            "--model",
+            s(&model),
+            "-o",
+            s(&dir.path().join("l.json")),
+        ]);
+        fails_with(&o, &["config.json"]);
+    }
+
     // A generic label of a billion is that mesh's error, not a billion classes.
     std::fs::write(data.join("train/g.txt"), "1000000000\n".repeat(18)).unwrap();
     let o = prep(&["--eigenvectors", "2", "--force"]);
