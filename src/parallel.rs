@@ -16,7 +16,7 @@
 use crate::error::{Error, Result};
 use candle_core::Device;
 use std::collections::BTreeMap;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::mpsc;
 
 /// The worker threads of one command.
@@ -74,7 +74,9 @@ impl Workers {
             }
             return Ok(());
         };
-        let stop = AtomicBool::new(false);
+        // The smallest index that failed (in work or sink): later items are skipped, earlier
+        // ones still run, so the sink sees every result before the first error.
+        let stop = AtomicUsize::new(usize::MAX);
         let (tx, rx) = mpsc::channel::<(usize, Result<T>)>();
         let mut first_err = None;
         pool.in_place_scope(|scope| {
@@ -83,12 +85,12 @@ impl Workers {
             for i in 0..n {
                 let (tx, work, stop) = (tx.clone(), &work, &stop);
                 scope.spawn(move |_| {
-                    if stop.load(Ordering::Relaxed) {
+                    if i > stop.load(Ordering::Relaxed) {
                         return;
                     }
                     let out = work(i);
                     if out.is_err() {
-                        stop.store(true, Ordering::Relaxed);
+                        stop.fetch_min(i, Ordering::Relaxed);
                     }
                     // The receiver outlives the scope; a send cannot fail.
                     let _ = tx.send((i, out));
@@ -105,16 +107,15 @@ impl Workers {
                         continue;
                     }
                     if let Err(e) = out.and_then(|t| sink(next - 1, t)) {
-                        stop.store(true, Ordering::Relaxed);
+                        stop.fetch_min(next - 1, Ordering::Relaxed);
                         first_err = Some(e);
                     }
                 }
             }
-            // Work skipped after a stop never reports: its error, if any, came earlier.
+            // Every item up to the first failure ran and reported, so the loop above met it;
+            // the items left pending all come after it.
             if first_err.is_none() {
-                if let Some((_, Err(e))) = pending.into_iter().next() {
-                    first_err = Some(e);
-                }
+                first_err = pending.into_values().find_map(|out| out.err());
             }
         });
         first_err.map_or(Ok(()), Err)
