@@ -291,17 +291,11 @@ pub fn class_area(bundles: &[&crate::bundle::Bundle], classes: usize) -> Option<
     let mut mean = vec![0.0f64; classes];
     let mut meshes = 0usize;
     for b in bundles {
-        let mut shares = vec![0.0f64; classes];
-        for (&l, &a) in b.labels.iter().zip(&b.area).take(b.num_faces()) {
-            if let Some(x) = usize::try_from(l).ok().and_then(|l| shares.get_mut(l)) {
-                *x += a as f64;
-            }
-        }
-        let total: f64 = shares.iter().sum();
-        if total > 0.0 {
+        let f = b.num_faces();
+        if let Some(shares) = crate::orient::area_shares(&b.labels[..f], &b.area[..f], classes) {
             meshes += 1;
             for (m, x) in mean.iter_mut().zip(&shares) {
-                *m += x / total;
+                *m += x;
             }
         }
     }

@@ -130,22 +130,29 @@ pub fn up_score(
     let Some(prior) = class_area else {
         return confidence;
     };
-    let mut shares = vec![0.0f64; prior.len()];
-    for (&c, &a) in predicted.iter().zip(area) {
-        if let Some(s) = shares.get_mut(c as usize) {
+    let Some(shares) = area_shares(predicted, area, prior.len()) else {
+        return confidence;
+    };
+    let distance: f64 = shares.iter().zip(prior).map(|(s, p)| (s - p).abs()).sum();
+    confidence - 0.5 * distance
+}
+
+/// Each of `classes` classes' share of the area of the faces labelled with one (`labels`:
+/// [faces], `area`: [faces]; a label that is no class index, such as -1, counts for none);
+/// `None` without such area.
+pub fn area_shares<L: Copy + TryInto<usize>>(
+    labels: &[L],
+    area: &[f32],
+    classes: usize,
+) -> Option<Vec<f64>> {
+    let mut shares = vec![0.0f64; classes];
+    for (&c, &a) in labels.iter().zip(area) {
+        if let Some(s) = c.try_into().ok().and_then(|c| shares.get_mut(c)) {
             *s += a as f64;
         }
     }
     let total: f64 = shares.iter().sum();
-    if total <= 0.0 {
-        return confidence;
-    }
-    let distance: f64 = shares
-        .iter()
-        .zip(prior)
-        .map(|(s, p)| (s / total - p).abs())
-        .sum();
-    confidence - 0.5 * distance
+    (total > 0.0).then(|| shares.iter().map(|s| s / total).collect())
 }
 
 /// The index of the most confident of `scores` (the first on a tie).

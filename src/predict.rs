@@ -209,9 +209,7 @@ impl Predictor {
             prepared.input,
         ))
     }
-}
 
-impl Predictor {
     /// `--up auto`: the probabilities ([N][C]) of `bundle` turned to each candidate up axis,
     /// in one batch per heading, and the axis whose labelling rates best
     /// ([`crate::orient::up_score`]).

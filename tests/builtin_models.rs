@@ -27,6 +27,18 @@ fn met(args: &[&str]) -> std::process::Output {
         .expect("run met")
 }
 
+/// Run met, which must fail with one line on stderr that says `says`; returns that stderr.
+fn fails_in_one_line(args: &[&str], says: &str) -> String {
+    let r = met(args);
+    assert!(!r.status.success(), "met {args:?} succeeded");
+    let err = String::from_utf8(r.stderr).unwrap();
+    assert!(
+        err.contains(says) && err.trim().lines().count() == 1,
+        "{err}"
+    );
+    err
+}
+
 fn ok(args: &[&str]) -> String {
     let out = met(args);
     assert!(
@@ -278,13 +290,8 @@ fn eval_headings_averages_turned_passes() {
         (one - four).abs() < 0.02,
         "1 heading {one}, 4 headings {four}"
     );
-    let r = met(&["eval", "--model", "vases", "--data", d, "--headings", "0"]);
-    assert!(!r.status.success());
-    let err = String::from_utf8(r.stderr).unwrap();
-    assert!(
-        err.contains("--headings 0") && err.trim().lines().count() == 1,
-        "{err}"
-    );
+    let args = ["eval", "--model", "vases", "--data", d, "--headings", "0"];
+    fails_in_one_line(&args, "--headings 0");
 }
 
 /// `mesh` with every vertex v written as `turn(v)`.
@@ -361,20 +368,15 @@ fn predict_headings_make_labels_independent_of_a_quarter_turn() {
         agree_four >= 0.999,
         "4 headings: {agree_four} (1 heading: {agree_one})"
     );
-    let r = met(&[
+    let args = [
         "predict",
         mesh.to_str().unwrap(),
         "--headings",
         "0",
         "-o",
         "x.json",
-    ]);
-    assert!(!r.status.success());
-    let err = String::from_utf8(r.stderr).unwrap();
-    assert!(
-        err.contains("--headings 0") && err.trim().lines().count() == 1,
-        "{err}"
-    );
+    ];
+    fails_in_one_line(&args, "--headings 0");
 }
 
 #[test]
@@ -428,21 +430,9 @@ fn unknown_model_name_lists_the_builtins() {
     let tmp = tempfile::tempdir().unwrap();
     let mesh = root().join("fixtures/meshcnn/coseg_chairs/test/0014.obj");
     let out = tmp.path().join("l.json");
-    let r = met(&[
-        "predict",
-        mesh.to_str().unwrap(),
-        "--model",
-        "tables",
-        "-o",
-        out.to_str().unwrap(),
-    ]);
-    assert!(!r.status.success());
-    let err = String::from_utf8(r.stderr).unwrap();
-    assert_eq!(err.trim().lines().count(), 1, "{err}");
-    assert!(
-        err.contains("tables") && err.contains("aliens, chairs, human, vases"),
-        "{err}"
-    );
+    let (m, o) = (mesh.to_str().unwrap(), out.to_str().unwrap());
+    let err = fails_in_one_line(&["predict", m, "--model", "tables", "-o", o], "tables");
+    assert!(err.contains("aliens, chairs, human, vases"), "{err}");
     assert!(!out.exists());
 }
 
@@ -476,9 +466,10 @@ fn up_score_shares_needs_the_models_class_area() {
         .unwrap()
         .unwrap()
         .path();
-    let r = met(&[
+    let m = first.to_str().unwrap();
+    let args = [
         "predict",
-        first.to_str().unwrap(),
+        m,
         "--model",
         "vases",
         "--up",
@@ -487,11 +478,6 @@ fn up_score_shares_needs_the_models_class_area() {
         "shares",
         "-o",
         "x.json",
-    ]);
-    assert!(!r.status.success());
-    let err = String::from_utf8(r.stderr).unwrap();
-    assert!(
-        err.contains("class_area") && err.trim().lines().count() == 1,
-        "{err}"
-    );
+    ];
+    fails_in_one_line(&args, "class_area");
 }
