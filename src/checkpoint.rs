@@ -199,10 +199,19 @@ pub fn varmap_tensors(varmap: &VarMap) -> Vec<(String, Tensor)> {
 /// Write `config.json` and `model.safetensors` into `dir` (a directory being filled by
 /// [`write_dir`]; each file is itself written atomically).
 pub fn write_model_files(dir: &Path, info: &ModelInfo, varmap: &VarMap) -> Result<()> {
+    write_model_tensors(dir, info, &varmap_tensors(varmap))
+}
+
+/// [`write_model_files`] for weights held as named tensors (checkpoint keys).
+pub fn write_model_tensors(
+    dir: &Path,
+    info: &ModelInfo,
+    tensors: &[(String, Tensor)],
+) -> Result<()> {
     crate::atomic::write_json(&dir.join(CONFIG_FILE), info)?;
     let config = serde_json::to_string(&info.model).map_err(|e| Error::invalid(e.to_string()))?;
     let metadata = HashMap::from([(CONFIG_KEY.to_string(), config)]);
-    let bytes = tensors_to_bytes_with(&varmap_tensors(varmap), Some(metadata))?;
+    let bytes = tensors_to_bytes_with(tensors, Some(metadata))?;
     crate::atomic::write_bytes(&dir.join(WEIGHTS_FILE), &bytes)
 }
 

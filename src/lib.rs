@@ -11,6 +11,7 @@
 
 pub mod atomic;
 pub mod augment;
+pub mod average;
 pub mod builtin;
 pub mod bundle;
 pub mod checkpoint;

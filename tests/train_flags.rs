@@ -1,6 +1,6 @@
 //! `met train` flags that a run keeps: --stop-at ends a run early as an interruption would,
-//! and --resume continues with the run's own batch size, micro-batch, lr, schedule and
-//! augmentation unless a flag overrides them.
+//! --keep-epochs keeps each epoch's model, and --resume continues with the run's own batch
+//! size, micro-batch, lr, schedule and augmentation unless a flag overrides them.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -66,6 +66,7 @@ fn stop_at_then_resume_keeps_the_runs_settings() {
         "--rotate",
         "axes",
         "--no-translate",
+        "--keep-epochs",
     ]);
     let s = state(&run);
     assert_eq!(s["epoch"], 1);
@@ -80,7 +81,15 @@ fn stop_at_then_resume_keeps_the_runs_settings() {
     assert_eq!(s["augment"]["translate"], 0.0);
 
     met(&[
-        "train", "--data", d, "--out", r, "--epochs", "3", "--resume",
+        "train",
+        "--data",
+        d,
+        "--out",
+        r,
+        "--epochs",
+        "3",
+        "--resume",
+        "--keep-epochs",
     ]);
     let s2 = state(&run);
     assert_eq!(s2["epoch"], 3);
@@ -96,6 +105,19 @@ fn stop_at_then_resume_keeps_the_runs_settings() {
     }
     let lines = std::fs::read_to_string(run.join("metrics.jsonl")).unwrap();
     assert_eq!(lines.lines().count(), 3);
+    // --keep-epochs kept every epoch's model, before and after the resume; the last one is
+    // last/'s.
+    let kept: Vec<String> = std::fs::read_dir(run.join("epochs"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect::<std::collections::BTreeSet<_>>()
+        .into_iter()
+        .collect();
+    assert_eq!(kept, ["001", "002", "003"]);
+    let weights = |dir: &Path| std::fs::read(dir.join("model.safetensors")).unwrap();
+    assert_eq!(weights(&run.join("epochs/003")), weights(&run.join("last")));
+    assert_ne!(weights(&run.join("epochs/001")), weights(&run.join("last")));
+    assert!(run.join("epochs/002/config.json").exists());
 }
 
 /// `--val-split` validates on another split of the manifest (here the test split) instead of

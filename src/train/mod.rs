@@ -1,8 +1,9 @@
 //! `met train`: fit MeT on a prepared data set (DESIGN.md section 6).
 //!
 //! A run folder holds `last/` (model, optimiser moments, `state.json`; rewritten every epoch),
-//! `best/` (the model with the best validation accuracy so far) and `metrics.jsonl` (one line
-//! per epoch). Both checkpoints are replaced as whole directories ([`checkpoint::write_dir`]),
+//! `best/` (the model with the best validation accuracy so far), `metrics.jsonl` (one line
+//! per epoch) and, with `--keep-epochs`, `epochs/<epoch>/` (each epoch's model). Checkpoints
+//! are replaced as whole directories ([`checkpoint::write_dir`]),
 //! so a killed run keeps the previous complete one, and `--resume` continues from `last/`.
 
 pub mod optim;
@@ -34,6 +35,13 @@ use step::{Step, StepOutput};
 pub const STATE_FILE: &str = "state.json";
 pub const OPTIMIZER_FILE: &str = "optimizer.safetensors";
 pub const METRICS_FILE: &str = "metrics.jsonl";
+/// Folder of the per-epoch models `--keep-epochs` writes.
+pub const EPOCHS_DIR: &str = "epochs";
+
+/// `epochs/` entry of an epoch: zero-padded, so the folders sort in epoch order.
+pub fn epoch_dir_name(epoch: usize) -> String {
+    format!("{epoch:03}")
+}
 
 /// Arguments of `met train`.
 #[derive(Debug, Clone, clap::Args)]
@@ -128,6 +136,11 @@ pub struct TrainArgs {
     /// runs to --epochs; continue with --resume).
     #[arg(long)]
     pub stop_at: Option<usize>,
+    /// Also keep each epoch's model in `epochs/<epoch>/` (config.json + model.safetensors,
+    /// 8.5 MB at `small`), e.g. to average the weights of several epochs
+    /// (examples/average_checkpoints).
+    #[arg(long)]
+    pub keep_epochs: bool,
 }
 
 impl TrainArgs {
@@ -553,6 +566,10 @@ impl<'a> Run<'a> {
             crate::atomic::write_bytes(&d.join(OPTIMIZER_FILE), &opt_bytes)?;
             crate::atomic::write_json(&d.join(STATE_FILE), &state)
         })?;
+        if self.args.keep_epochs {
+            let dir = self.args.out.join(EPOCHS_DIR).join(epoch_dir_name(epoch));
+            checkpoint::write_dir(&dir, |d| checkpoint::write_model_files(d, info, varmap))?;
+        }
         if improved {
             checkpoint::write_dir(&self.best_dir, |d| {
                 checkpoint::write_model_files(d, info, varmap)?;
