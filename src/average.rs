@@ -179,7 +179,9 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("b/config.json") && e.contains("one run"), "{e}");
-        let e = write_average(std::slice::from_ref(&a), &a).unwrap_err().to_string();
+        let e = write_average(std::slice::from_ref(&a), &a)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("is one of the models being averaged"), "{e}");
         assert!(write_average(&[], &tmp.path().join("m")).is_err());
     }

@@ -570,6 +570,15 @@ fn messages_say_what_is_wrong() {
         met(&a)
     };
     fails_with(&train(&["--config", s(&cfg)]), &["zero.json", "d_t is 0"]);
+    // Inline JSON is read as such, and its errors name the flag.
+    fails_with(
+        &train(&["--config", r#"{"layers": 0}"#]),
+        &["--config", "layers"],
+    );
+    fails_with(
+        &train(&["--config", r#"{"dropout": "#]),
+        &["--config", "not valid JSON"],
+    );
     fails_with(
         &train(&["--lr", "nan"]),
         &["--lr must be a positive number"],

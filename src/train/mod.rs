@@ -55,9 +55,10 @@ pub struct TrainArgs {
     /// Model size preset [default: small].
     #[arg(long, value_enum)]
     pub preset: Option<Preset>,
-    /// JSON object of model config fields (d_t, d_p, layers, heads, dropout, max_clusters, ...);
-    /// fields left out come from --preset, in_dim and num_classes from the data.
-    #[arg(long)]
+    /// A JSON file, or an inline JSON object (e.g. '{"dropout": 0.3}'), of model config fields
+    /// (d_t, d_p, layers, heads, dropout, max_clusters, ...); fields left out come from
+    /// --preset, in_dim and num_classes from the data.
+    #[arg(long, value_name = "FILE|JSON")]
     pub config: Option<PathBuf>,
     /// Total number of epochs (with --resume: up to this many in all).
     #[arg(long, default_value_t = 100)]
@@ -739,7 +740,19 @@ fn model_config(args: &TrainArgs, in_dim: usize, num_classes: usize) -> Result<C
     let Some(path) = &args.config else {
         return Ok(base);
     };
-    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let inline = path.to_str().filter(|t| t.trim_start().starts_with('{'));
+    let text = match inline {
+        Some(json) => json.to_string(),
+        None => {
+            let bytes = crate::atomic::read_limited(path, crate::atomic::MAX_JSON_BYTES)?;
+            String::from_utf8(bytes).map_err(|_| Error::input(path, "not UTF-8 text"))?
+        }
+    };
+    let path = if inline.is_some() {
+        Path::new("--config")
+    } else {
+        path.as_path()
+    };
     let bad = |msg: String| Error::input(path, msg);
     let given: serde_json::Value =
         serde_json::from_str(&text).map_err(|e| bad(format!("not valid JSON: {e}")))?;
