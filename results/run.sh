@@ -124,6 +124,15 @@ fd=(--data "$WORK/prep/human_fd" --val-split val_adobe "${base[@]}" --rotate up 
 #   Nor did shorter cosine schedules (met at 248b5ba): --epochs 25, best 78.84% (epoch 14);
 #   --epochs 40, best 79.47% (epoch 20):
 #   "$MET" train "${fd[@]}" --epochs 25 --stretch 0.15 --out "$WORK/runs/human_fd_e25"
+#   Nor did weight averaging: the same run again (met at 20af904, stopped and resumed after
+#   every epoch to copy its model, as --keep-epochs now does; the validation score of every
+#   epoch to 50 equal to human_fd_a's); the mean of epochs 30..45 (average_checkpoints) scored
+#   80.19%, and every other window of epochs 10..49 tried 79.71-80.19%, above the mean epoch
+#   (~79.5% over 30..49) but below the best (81.64%). Picking the best epoch on half of the 41
+#   meshes gave 81.35% on the other half (2000 random halves), the mean of 30..45 80.15%:
+#   "$MET" train "${fd[@]}" --epochs 100 --stretch 0.15 --stop-at 50 --keep-epochs --out "$WORK/runs/human_fd_swa"
+#   cargo build --release --example average_checkpoints
+#   target/release/examples/average_checkpoints --out "$WORK/runs/human_fd_swa/swa_30_45" "$WORK"/runs/human_fd_swa/epochs/0{30..45}
 #   With --up auto on val_adobe the epoch-37 model stood 3 of the 41 upside down (77.75%);
 #   --up-score shares (confidence less the distance of the class shares of the area from the
 #   training meshes') stood 1 (80.92%), and was chosen. --headings 4: 77.67% / 80.83%.
