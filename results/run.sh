@@ -136,10 +136,35 @@ fd=(--data "$WORK/prep/human_fd" --val-split val_adobe "${base[@]}" --rotate up 
 #   With --up auto on val_adobe the epoch-37 model stood 3 of the 41 upside down (77.75%);
 #   --up-score shares (confidence less the distance of the class shares of the area from the
 #   training meshes') stood 1 (80.92%), and was chosen. --headings 4: 77.67% / 80.83%.
-# So the built-in model is the same run as above stopped at epoch 37 (its first 37 epochs are
-# those of the 100-epoch run, bit for bit), kept as its last/ checkpoint (CHECKPOINT=last),
-# 92.91% on the old validation split (with --up auto --headings 4 --up-score shares).
-train human_seg "${base[@]}" --rotate up --stretch 0.15 --epochs 100 --stop-at 37 -j 1
+# So the built-in model of the session before was the same run as above stopped at epoch 37
+# (its first 37 epochs are those of the 100-epoch run, bit for bit), kept as its last/
+# checkpoint (CHECKPOINT=last), 92.91% on the old validation split (with --up auto
+# --headings 4 --up-score shares), 77.23% on test:
+#   train human_seg "${base[@]}" --rotate up --stretch 0.15 --epochs 100 --stop-at 37 -j 1
+#
+# DROPOUT (met at 734c7da and 58533e0, -j 1, two or three runs side by side, ~31-45 s an epoch): the same
+# schedule with more regularisation, 50-60 epochs each, on val_adobe (best epoch; mean of
+# epochs 30-50):
+fdk=("${fd[@]}" --epochs 100 --stretch 0.15 --keep-epochs)
+"$MET" train "${fdk[@]}" --config '{"dropout": 0.3}' --stop-at 50 --out "$WORK/runs/human_fd_d3"
+#   82.72% (epoch 45; 82.76% with --up auto --headings 4 --up-score shares, 82.67-82.75%
+#   with --turn axes, turn seeds 0-2, against 80.61-80.64% for epoch 37 above); mean 80.17%
+#   against 79.48% for dropout 0.1 above. Not chosen:
+#   "$MET" train "${fdk[@]}" --weight-decay 0.1 --stop-at 50 --out "$WORK/runs/human_fd_wd1"
+#     82.70% (45), mean 79.08%
+#   "$MET" train "${fdk[@]}" --config '{"dropout": 0.5}' --stop-at 60 --out "$WORK/runs/human_fd_d5"
+#     stopped at 29: best 75.49% (27), 3-7 points below dropout 0.3 from epoch 20 on
+#   "$MET" prep "$yup" -o "$WORK/prep/human_e8" --eigenvectors 8, split_family into
+#   "$WORK/prep/human_e8_fd" as above, then
+#   "$MET" train "${fdk[@]/human_fd/human_e8_fd}" --config '{"dropout": 0.3}' --stop-at 60 --out "$WORK/runs/human_fd_d3e8"
+#     stopped at 47: best 79.66% (43), mean of 30-47 77.48%
+#   The mean of the models of epochs 30-50 of the dropout 0.3 run (average_checkpoints):
+#   81.31% (35-50: 81.35%), below its best epoch.
+# So the built-in model is epoch 45 of the dropout 0.3 recipe trained on every training
+# person (its epochs/045). On the old validation split: 91.97% (92.50% with --up auto
+# --headings 4 --up-score shares, against 92.91% for the model before). Its test score is
+# 70.36%, against 77.23% for the model before (README, Results).
+train human_seg "${base[@]}" --rotate up --stretch 0.15 --config '{"dropout": 0.3}' --epochs 100 --stop-at 50 --keep-epochs -j 1
 
 # Scores on the test split (as it is, and every test mesh turned by a random angle about y),
 # metrics.jsonl, and the built-in models (f16, checked against f32 on the test split).
@@ -151,4 +176,6 @@ results/export.sh coseg_aliens aliens "COSEG tele-aliens: four parts" - 150 "see
 # --headings): labels that do not depend on heading. On the old validation split, with the
 # epoch-78 model and --up auto: 94.25% against 94.21% with 1 heading and 94.24% with 8; on
 # val_adobe (above) 0.09 points lower than 1 heading.
-CHECKPOINT=last UP=auto HEADINGS=4 UP_SCORE=shares results/export.sh human_seg human "Human bodies (Maron et al. 2017): eight parts" "head,hand,lower arm,upper arm,torso,upper leg,lower leg,foot" 37 "see results/run.sh (human_seg)" "$WORK"
+CHECKPOINT=epochs/045 UP=auto HEADINGS=4 UP_SCORE=shares results/export.sh human_seg human "Human bodies (Maron et al. 2017): eight parts" "head,hand,lower arm,upper arm,torso,upper leg,lower leg,foot" 45 "see results/run.sh (human_seg)" "$WORK"
+# The f32 weights of the default model, which tests/builtin_models.rs holds the f16 ones to:
+cp "$WORK/runs/human_seg/epochs/045/config.json" "$WORK/runs/human_seg/epochs/045/model.safetensors" results/human_seg/best/
