@@ -93,7 +93,8 @@ pub fn write_average(dirs: &[PathBuf], out: &Path) -> Result<()> {
         }
     }
     let (info, tensors) = average(dirs)?;
-    checkpoint::write_dir(out, |d| checkpoint::write_model_tensors(d, &info, &tensors))
+    let weights = checkpoint::model_bytes(&info, &tensors)?;
+    checkpoint::write_dir(out, |d| checkpoint::write_model_bytes(d, &info, &weights))
 }
 
 fn same_path(a: &Path, b: &Path) -> bool {
@@ -131,8 +132,8 @@ mod tests {
             .into_iter()
             .map(|(k, t)| (k, (t + offset).unwrap()))
             .collect();
-        checkpoint::write_dir(dir, |d| checkpoint::write_model_tensors(d, &info, &tensors))
-            .unwrap();
+        let weights = checkpoint::model_bytes(&info, &tensors).unwrap();
+        checkpoint::write_dir(dir, |d| checkpoint::write_model_bytes(d, &info, &weights)).unwrap();
         let mut values: Vec<(String, Vec<f32>)> = tensors
             .into_iter()
             .map(|(k, t)| (k, t.flatten_all().unwrap().to_vec1().unwrap()))

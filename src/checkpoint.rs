@@ -199,20 +199,22 @@ pub fn varmap_tensors(varmap: &VarMap) -> Vec<(String, Tensor)> {
 /// Write `config.json` and `model.safetensors` into `dir` (a directory being filled by
 /// [`write_dir`]; each file is itself written atomically).
 pub fn write_model_files(dir: &Path, info: &ModelInfo, varmap: &VarMap) -> Result<()> {
-    write_model_tensors(dir, info, &varmap_tensors(varmap))
+    write_model_bytes(dir, info, &model_bytes(info, &varmap_tensors(varmap))?)
 }
 
-/// [`write_model_files`] for weights held as named tensors (checkpoint keys).
-pub fn write_model_tensors(
-    dir: &Path,
-    info: &ModelInfo,
-    tensors: &[(String, Tensor)],
-) -> Result<()> {
-    crate::atomic::write_json(&dir.join(CONFIG_FILE), info)?;
+/// The bytes of `model.safetensors` for weights held as named tensors (checkpoint keys),
+/// with `info`'s model config in the metadata; serialised once, they can fill several
+/// directories ([`write_model_bytes`]).
+pub fn model_bytes(info: &ModelInfo, tensors: &[(String, Tensor)]) -> Result<Vec<u8>> {
     let config = serde_json::to_string(&info.model).map_err(|e| Error::invalid(e.to_string()))?;
     let metadata = HashMap::from([(CONFIG_KEY.to_string(), config)]);
-    let bytes = tensors_to_bytes_with(tensors, Some(metadata))?;
-    crate::atomic::write_bytes(&dir.join(WEIGHTS_FILE), &bytes)
+    tensors_to_bytes_with(tensors, Some(metadata))
+}
+
+/// [`write_model_files`] for weights already serialised by [`model_bytes`].
+pub fn write_model_bytes(dir: &Path, info: &ModelInfo, weights: &[u8]) -> Result<()> {
+    crate::atomic::write_json(&dir.join(CONFIG_FILE), info)?;
+    crate::atomic::write_bytes(&dir.join(WEIGHTS_FILE), weights)
 }
 
 /// The model directory `path` names: `path` itself when it holds `config.json`, else the

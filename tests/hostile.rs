@@ -251,14 +251,12 @@ fn absurd_sizes_are_refused_before_allocating() {
         fails_with(&o, &["cfg.json", field]);
     }
 
-    // A model directory whose config asks for absurd prep sizes.
-    let (model, mut info, _) = tiny_model(dir.path(), small_prep());
+    // A model directory whose config.json is refused by `met predict`, naming that file.
+    let (model, info, _) = tiny_model(dir.path(), small_prep());
     let mesh = dir.path().join("m.off");
     write_off(&mesh, &grid(3));
-    for (e, pad) in [(1_000_000, 2412), (2, 1_000_000_000_000)] {
-        info.prep.eigenvectors = e;
-        info.prep.pad_to = pad;
-        met::atomic::write_json(&model.join("config.json"), &info).unwrap();
+    let predict_refuses = |bad: &ModelInfo| {
+        met::atomic::write_json(&model.join("config.json"), bad).unwrap();
         let o = met(&[
             "predict",
             s(&mesh),
@@ -268,28 +266,25 @@ fn absurd_sizes_are_refused_before_allocating() {
             s(&dir.path().join("l.json")),
         ]);
         fails_with(&o, &["config.json"]);
+    };
+    // Absurd prep sizes.
+    for (e, pad) in [(1_000_000, 2412), (2, 1_000_000_000_000)] {
+        let mut bad = info.clone();
+        bad.prep.eigenvectors = e;
+        bad.prep.pad_to = pad;
+        predict_refuses(&bad);
     }
-
     // A class_area (for --up auto) of the wrong length, out of [0, 1], or not summing to 1.
-    let (model, mut info, _) = tiny_model(dir.path(), small_prep());
     let classes = info.classes.len();
-    for bad in [
+    for shares in [
         vec![1.0],
         vec![2.0; classes],
         vec![f64::NAN; classes],
         vec![0.0; classes],
     ] {
-        info.class_area = Some(bad);
-        met::atomic::write_json(&model.join("config.json"), &info).unwrap();
-        let o = met(&[
-            "predict",
-            s(&mesh),
-            "--model",
-            s(&model),
-            "-o",
-            s(&dir.path().join("l.json")),
-        ]);
-        fails_with(&o, &["config.json"]);
+        let mut bad = info.clone();
+        bad.class_area = Some(shares);
+        predict_refuses(&bad);
     }
 
     // A generic label of a billion is that mesh's error, not a billion classes.

@@ -560,20 +560,22 @@ impl<'a> Run<'a> {
         // `read_history` drops the line again.
         self.history.push(line);
         write_history(&self.args.out.join(METRICS_FILE), &self.history)?;
-        let (info, varmap, opt) = (&self.info, &self.varmap, &self.opt);
+        let (info, opt) = (&self.info, &self.opt);
+        // Serialised once for last/, epochs/<epoch>/ and best/.
+        let weights = checkpoint::model_bytes(info, &checkpoint::varmap_tensors(&self.varmap))?;
         checkpoint::write_dir(&self.last_dir, |d| {
-            checkpoint::write_model_files(d, info, varmap)?;
+            checkpoint::write_model_bytes(d, info, &weights)?;
             let opt_bytes = checkpoint::tensors_to_bytes(&opt.state_tensors())?;
             crate::atomic::write_bytes(&d.join(OPTIMIZER_FILE), &opt_bytes)?;
             crate::atomic::write_json(&d.join(STATE_FILE), &state)
         })?;
         if self.args.keep_epochs {
             let dir = self.args.out.join(EPOCHS_DIR).join(epoch_dir_name(epoch));
-            checkpoint::write_dir(&dir, |d| checkpoint::write_model_files(d, info, varmap))?;
+            checkpoint::write_dir(&dir, |d| checkpoint::write_model_bytes(d, info, &weights))?;
         }
         if improved {
             checkpoint::write_dir(&self.best_dir, |d| {
-                checkpoint::write_model_files(d, info, varmap)?;
+                checkpoint::write_model_bytes(d, info, &weights)?;
                 crate::atomic::write_json(&d.join(STATE_FILE), &state)
             })?;
         }
@@ -741,17 +743,15 @@ fn model_config(args: &TrainArgs, in_dim: usize, num_classes: usize) -> Result<C
         return Ok(base);
     };
     let inline = path.to_str().filter(|t| t.trim_start().starts_with('{'));
-    let text = match inline {
-        Some(json) => json.to_string(),
+    // Errors name the flag for inline JSON, else the file.
+    let (text, path) = match inline {
+        Some(json) => (json.to_string(), Path::new("--config")),
         None => {
             let bytes = crate::atomic::read_limited(path, crate::atomic::MAX_JSON_BYTES)?;
-            String::from_utf8(bytes).map_err(|_| Error::input(path, "not UTF-8 text"))?
+            let text =
+                String::from_utf8(bytes).map_err(|_| Error::input(path, "not UTF-8 text"))?;
+            (text, path.as_path())
         }
-    };
-    let path = if inline.is_some() {
-        Path::new("--config")
-    } else {
-        path.as_path()
     };
     let bad = |msg: String| Error::input(path, msg);
     let given: serde_json::Value =
