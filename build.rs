@@ -1,9 +1,10 @@
-//! Embeds every model directory under `models/` (config.json, model.safetensors, card.json)
-//! into the binary, so `cargo install` gives a tool that labels meshes with no download.
-//! Writes `$OUT_DIR/builtin_models.rs`, which `src/builtin.rs` includes.
+//! Embeds every model directory under `models/` (config.json, model.safetensors, card.json;
+//! an ensemble: ensemble.json and its members' directories) into the binary, so
+//! `cargo install` gives a tool that labels meshes with no download. Writes
+//! `$OUT_DIR/builtin_models.rs`, which `src/builtin.rs` includes.
 
 use std::fmt::Write as _;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 fn main() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
@@ -12,7 +13,7 @@ fn main() {
     let mut names: Vec<String> = std::fs::read_dir(&models)
         .map(|rd| {
             rd.filter_map(|e| e.ok())
-                .filter(|e| e.path().join("config.json").is_file())
+                .filter(|e| e.path().join("card.json").is_file())
                 .filter_map(|e| e.file_name().to_str().map(str::to_owned))
                 .collect()
         })
@@ -23,20 +24,53 @@ fn main() {
     );
     for name in &names {
         let dir = models.join(name);
-        for f in ["config.json", "model.safetensors", "card.json"] {
-            println!("cargo:rerun-if-changed={}", dir.join(f).display());
+        let card = dir.join("card.json");
+        println!("cargo:rerun-if-changed={}", card.display());
+        let mut members = String::new();
+        for (label, member) in member_dirs(name, &dir) {
+            let file = |f: &str| {
+                let path = member.join(f);
+                println!("cargo:rerun-if-changed={}", path.display());
+                format!("{:?}", path.display().to_string())
+            };
+            write!(
+                members,
+                "Member {{ dir: {label:?}, config: include_str!({}), weights: include_bytes!({}) }}, ",
+                file("config.json"),
+                file("model.safetensors")
+            )
+            .unwrap();
         }
-        let file = |f: &str| format!("{:?}", dir.join(f).display().to_string());
         writeln!(
             code,
-            "    Builtin {{ name: {name:?}, config: include_str!({}), weights: include_bytes!({}), card: include_str!({}) }},",
-            file("config.json"),
-            file("model.safetensors"),
-            file("card.json")
+            "    Builtin {{ name: {name:?}, members: &[{members}], card: include_str!({:?}) }},",
+            card.display().to_string()
         )
         .unwrap();
     }
     code.push_str("];\n");
     let out = Path::new(&std::env::var("OUT_DIR").unwrap()).join("builtin_models.rs");
     std::fs::write(out, code).unwrap();
+}
+
+/// (name in errors, directory) of each model in `models/<name>/`: the directory itself, or
+/// the members its ensemble.json lists.
+fn member_dirs(name: &str, dir: &Path) -> Vec<(String, PathBuf)> {
+    let ensemble = dir.join("ensemble.json");
+    println!("cargo:rerun-if-changed={}", ensemble.display());
+    let Ok(text) = std::fs::read_to_string(&ensemble) else {
+        return vec![(name.to_string(), dir.to_path_buf())];
+    };
+    let info: serde_json::Value = serde_json::from_str(&text)
+        .unwrap_or_else(|e| panic!("{}: not JSON: {e}", ensemble.display()));
+    let members = info["members"]
+        .as_array()
+        .unwrap_or_else(|| panic!("{}: no members", ensemble.display()));
+    members
+        .iter()
+        .map(|m| {
+            let m = m.as_str().expect("member names are strings");
+            (format!("{name}/{m}"), dir.join(m))
+        })
+        .collect()
 }

@@ -12,7 +12,7 @@ use std::path::PathBuf;
 
 #[derive(Parser)]
 struct Args {
-    /// Run folder or model directory.
+    /// Run folder, model directory or ensemble directory (examples/make_ensemble).
     #[arg(long)]
     run: PathBuf,
     #[arg(long)]
@@ -84,8 +84,8 @@ fn main() -> anyhow::Result<()> {
     met::builtin::export(&a.run, classes.clone(), &card, &a.out)?;
     // Compare the f16 model just written with the f32 one it came from, on the test split.
     let device = candle_core::Device::Cpu;
-    let f32_model = met::checkpoint::load(&a.run, &device)?;
-    let f16_model = met::checkpoint::load(&a.out, &device)?;
+    let f32_model = met::ensemble::load(&a.run, &device)?;
+    let f16_model = met::ensemble::load(&a.out, &device)?;
     let data = met::data::PreparedData::open(&a.data)?;
     let samples = data.load_split("test")?;
     let bundles: Vec<&met::bundle::Bundle> = samples.iter().map(|s| &s.bundle).collect();

@@ -130,7 +130,7 @@ fd=(--data "$WORK/prep/human_fd" --val-split val_adobe "${base[@]}" --rotate up 
 #   80.19%, and every other window of epochs 10..49 tried 79.71-80.19%, above the mean epoch
 #   (~79.5% over 30..49) but below the best (81.64%). Picking the best epoch on half of the 41
 #   meshes gave 81.35% on the other half (2000 random halves), the mean of 30..45 80.15%:
-#   "$MET" train "${fd[@]}" --epochs 100 --stretch 0.15 --stop-at 50 --keep-epochs --out "$WORK/runs/human_fd_swa"
+"$MET" train "${fd[@]}" --epochs 100 --stretch 0.15 --stop-at 50 --keep-epochs --out "$WORK/runs/human_fd_swa"
 #   cargo build --release --example average_checkpoints
 #   target/release/examples/average_checkpoints --out "$WORK/runs/human_fd_swa/swa_30_45" "$WORK"/runs/human_fd_swa/epochs/0{30..45}
 #   With --up auto on val_adobe the epoch-37 model stood 3 of the 41 upside down (77.75%);
@@ -160,11 +160,27 @@ fdk=("${fd[@]}" --epochs 100 --stretch 0.15 --keep-epochs)
 #     stopped at 47: best 79.66% (43), mean of 30-47 77.48%
 #   The mean of the models of epochs 30-50 of the dropout 0.3 run (average_checkpoints):
 #   81.31% (35-50: 81.35%), below its best epoch.
-# So the built-in model is epoch 45 of the dropout 0.3 recipe trained on every training
-# person (its epochs/045). On the old validation split: 91.97% (92.50% with --up auto
-# --headings 4 --up-score shares, against 92.91% for the model before). Its test score is
-# 70.36%, against 77.23% for the model before (README, Results).
+# ENSEMBLE (met at this commit): the mean of the class probabilities of two models of the
+# recipes above (examples/make_ensemble, src/ensemble.rs) beat the better of them on the
+# held-out people wherever it was tried: dropout 0.3 epoch 45 with dropout 0.1 epoch 37
+# 84.01% (against 82.72% and 81.64% alone; 84.02% with --up auto --headings 4 --up-score
+# shares, 83.87-83.88% with --turn axes, turn seeds 0-1, against 82.76% / 82.67-82.75% for
+# the dropout 0.3 model alone); other pairs of epochs 83.22-83.62%, 0.5-2.6 points above
+# their better member; adding the weight-decay run's epoch 45 as a third member: 84.00%:
+cargo build --release --example make_ensemble
+target/release/examples/make_ensemble --out "$WORK/runs/human_fd_ens" \
+  "$WORK/runs/human_fd_d3/epochs/045" "$WORK/runs/human_fd_swa/epochs/037"
+#   On the COSEG sets the two runs of each (with and without --stretch, above) gave no such
+#   gain on validation (aliens 97.66% against 97.66% and 97.16% alone; vases 95.61% against
+#   95.94% and 94.84%; chairs 99.14% against 99.11% and 99.07%), so those stay single models.
+# So the built-in model is that ensemble trained on every training person: epoch 45 of the
+# dropout 0.3 recipe and epoch 37 of the dropout 0.1 one. On the old validation split:
+# 93.14% (93.76% with --up auto --headings 4 --up-score shares), against 91.97% (92.50%) for
+# the dropout 0.3 model alone, the built-in before, whose test score was 70.36%.
 train human_seg "${base[@]}" --rotate up --stretch 0.15 --config '{"dropout": 0.3}' --epochs 100 --stop-at 50 --keep-epochs -j 1
+"$MET" train --data "$WORK/prep/human_seg" --out "$WORK/runs/human_seg_d1" "${base[@]}" --rotate up --stretch 0.15 --epochs 100 --stop-at 37 -j 1
+target/release/examples/make_ensemble --out "$WORK/runs/human_seg/ensemble" \
+  "$WORK/runs/human_seg/epochs/045" "$WORK/runs/human_seg_d1/last"
 
 # Scores on the test split (as it is, and every test mesh turned by a random angle about y),
 # metrics.jsonl, and the built-in models (f16, checked against f32 on the test split).
@@ -176,6 +192,7 @@ results/export.sh coseg_aliens aliens "COSEG tele-aliens: four parts" - 150 "see
 # --headings): labels that do not depend on heading. On the old validation split, with the
 # epoch-78 model and --up auto: 94.25% against 94.21% with 1 heading and 94.24% with 8; on
 # val_adobe (above) 0.09 points lower than 1 heading.
-CHECKPOINT=epochs/045 UP=auto HEADINGS=4 UP_SCORE=shares results/export.sh human_seg human "Human bodies (Maron et al. 2017): eight parts" "head,hand,lower arm,upper arm,torso,upper leg,lower leg,foot" 45 "see results/run.sh (human_seg)" "$WORK"
+CHECKPOINT=ensemble UP=auto HEADINGS=4 UP_SCORE=shares results/export.sh human_seg human "Human bodies (Maron et al. 2017): eight parts; the mean of two models" "head,hand,lower arm,upper arm,torso,upper leg,lower leg,foot" 45 "see results/run.sh (human_seg)" "$WORK"
+cp "$WORK/runs/human_seg_d1/metrics.jsonl" results/human_seg/metrics_dropout01.jsonl
 # The f32 weights of the default model, which tests/builtin_models.rs holds the f16 ones to:
-cp "$WORK/runs/human_seg/epochs/045/config.json" "$WORK/runs/human_seg/epochs/045/model.safetensors" results/human_seg/best/
+rm -rf results/human_seg/best && cp -r "$WORK/runs/human_seg/ensemble" results/human_seg/best

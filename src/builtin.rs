@@ -7,12 +7,20 @@ use crate::error::{Error, Result};
 use candle_core::Device;
 use std::path::Path;
 
-/// One embedded model: the three files of its `models/<name>/` directory.
+/// One embedded model: `card.json` of its `models/<name>/` directory, and the model there (or
+/// the members of the ensemble there, [`crate::ensemble`]).
 pub struct Builtin {
     pub name: &'static str,
+    members: &'static [Member],
+    card: &'static str,
+}
+
+/// The two files of one embedded model directory.
+struct Member {
+    /// `models/<name>/` of a single model, `models/<name>/<member>/` of an ensemble's.
+    dir: &'static str,
     config: &'static str,
     weights: &'static [u8],
-    card: &'static str,
 }
 
 include!(concat!(env!("OUT_DIR"), "/builtin_models.rs"));
@@ -113,9 +121,12 @@ impl Builtin {
         format!("built-in model `{}`", self.name)
     }
 
+    /// The config of the model (of an ensemble: of its first member, whose classes all share).
     pub fn info(&self) -> Result<ModelInfo> {
-        let path = Path::new(self.name).join(checkpoint::CONFIG_FILE);
-        checkpoint::parse_info(self.config, &path)
+        match self.members.first() {
+            Some(m) => m.info(),
+            None => Err(Error::invalid(format!("{}: no model", self.origin()))),
+        }
     }
 
     pub fn card(&self) -> Result<Card> {
@@ -127,12 +138,29 @@ impl Builtin {
         })
     }
 
-    /// The model on `device`, its f16 weights widened to f32.
+    /// The model (or ensemble) on `device`, its f16 weights widened to f32.
     pub fn load(&self, device: &Device) -> Result<LoadedModel> {
-        let path = Path::new(self.name).join(checkpoint::WEIGHTS_FILE);
+        let members = self
+            .members
+            .iter()
+            .map(|m| m.load(self.origin(), device))
+            .collect::<Result<Vec<_>>>()?;
+        let path = Path::new(self.name).join(crate::ensemble::ENSEMBLE_FILE);
+        crate::ensemble::combine(members, &path, self.origin())
+    }
+}
+
+impl Member {
+    fn info(&self) -> Result<ModelInfo> {
+        let path = Path::new(self.dir).join(checkpoint::CONFIG_FILE);
+        checkpoint::parse_info(self.config, &path)
+    }
+
+    fn load(&self, origin: String, device: &Device) -> Result<LoadedModel> {
+        let path = Path::new(self.dir).join(checkpoint::WEIGHTS_FILE);
         let tensors = candle_core::safetensors::load_buffer(self.weights, device)
             .map_err(|e| Error::input(&path, format!("cannot read tensors: {e}")))?;
-        checkpoint::from_tensors(self.info()?, tensors, &path, self.origin(), device)
+        checkpoint::from_tensors(self.info()?, tensors, &path, origin, device)
     }
 }
 
@@ -151,7 +179,7 @@ pub fn load_model(arg: &str, device: &Device) -> Result<LoadedModel> {
             names()
         )));
     }
-    checkpoint::load(path, device)
+    crate::ensemble::load(path, device)
 }
 
 /// Arguments of `met models`.
@@ -233,7 +261,8 @@ fn print(text: &str) -> Result<()> {
     }
 }
 
-/// Write `models/<name>/` from a trained model directory (or run folder): config.json with
+/// Write `models/<name>/` from a trained model directory (or run folder), or from an ensemble
+/// directory (each member to `<member>/` under `out`, and ensemble.json): config.json with
 /// `classes` renamed to `class_names` when given, the weights in f16 (half the size; the labels
 /// they give are checked against f32 in tests/builtin_models.rs), and `card`.
 pub fn export(
@@ -242,6 +271,39 @@ pub fn export(
     card: &Card,
     out: &Path,
 ) -> Result<()> {
+    let ensemble = out.join(crate::ensemble::ENSEMBLE_FILE);
+    if crate::ensemble::is_ensemble(model) {
+        let mut names = Vec::new();
+        for (k, member) in crate::ensemble::member_dirs(model)?.iter().enumerate() {
+            export_model(member, class_names.clone(), &out.join(k.to_string()))?;
+            names.push(k.to_string());
+        }
+        // A single model exported here before would shadow nothing, but would mislead.
+        for f in [checkpoint::CONFIG_FILE, checkpoint::WEIGHTS_FILE] {
+            remove_if_there(&out.join(f))?;
+        }
+        let info = crate::ensemble::EnsembleInfo {
+            format: crate::ensemble::FORMAT.into(),
+            version: crate::ensemble::VERSION,
+            members: names,
+        };
+        crate::atomic::write_json(&ensemble, &info)?;
+    } else {
+        export_model(model, class_names, out)?;
+        remove_if_there(&ensemble)?;
+    }
+    crate::atomic::write_json(&out.join("card.json"), card)
+}
+
+fn remove_if_there(path: &Path) -> Result<()> {
+    match std::fs::remove_file(path) {
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => Err(Error::io(path, e)),
+        _ => Ok(()),
+    }
+}
+
+/// [`export`] of one model directory (or run folder) to `out`, without the card.
+fn export_model(model: &Path, class_names: Option<Vec<String>>, out: &Path) -> Result<()> {
     let dir = checkpoint::resolve(model)?;
     let mut info = checkpoint::read_info(&dir)?;
     if let Some(names) = class_names {
@@ -265,8 +327,7 @@ pub fn export(
     crate::atomic::write_bytes(
         &out.join(checkpoint::WEIGHTS_FILE),
         &checkpoint::tensors_to_bytes(&half)?,
-    )?;
-    crate::atomic::write_json(&out.join("card.json"), card)
+    )
 }
 
 /// Share of real faces (over all `bundles`) to which models `a` and `b` give the same label:
@@ -279,9 +340,9 @@ pub fn label_agreement(
 ) -> Result<f64> {
     let (mut same, mut total) = (0usize, 0usize);
     for bundle in bundles {
-        let batch = crate::model::Batch::from_bundles(&[*bundle], device)?;
         let label = |m: &LoadedModel| -> Result<Vec<u32>> {
-            let logits = m.model.forward(&batch, m.info.attention, false)?;
+            let logits =
+                crate::eval::chunk_logits(&m.members, &[*bundle], m.info.attention, 1, device)?;
             Ok(crate::data::argmax_rows(&logits)?.remove(0))
         };
         let (la, lb) = (label(a)?, label(b)?);

@@ -122,7 +122,9 @@ impl ModelInfo {
 /// A model loaded for inference: plain tensors, no `Var`s, so forward passes record no graph.
 pub struct LoadedModel {
     pub info: ModelInfo,
-    pub model: MeT,
+    /// One model, or an ensemble's members ([`crate::ensemble`]), whose class probabilities
+    /// are averaged.
+    pub members: Vec<MeT>,
     /// Where the model came from: its directory, or `built-in model NAME`.
     pub origin: String,
 }
@@ -492,7 +494,7 @@ pub fn from_tensors(
     drop(used);
     Ok(LoadedModel {
         info,
-        model,
+        members: vec![model],
         origin,
     })
 }
@@ -593,8 +595,7 @@ mod tests {
         write_dir(&m, |d| write_model_files(d, &info, &varmap)).unwrap();
         let loaded = load(&m, &dev).unwrap();
         assert_eq!(loaded.info, info);
-        let got = loaded
-            .model
+        let got = loaded.members[0]
             .forward(&batch, Attention::Dense, false)
             .unwrap();
         assert!(!got.track_op(), "inference recorded a graph");

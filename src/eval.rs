@@ -117,6 +117,7 @@ pub fn evaluate(args: &EvalArgs) -> Result<EvalReport> {
     let device = args.device.device()?;
     let workers = Workers::new(args.jobs, &device)?;
     let loaded = crate::builtin::load_model(&args.model, &device)?;
+    let members = &loaded.members;
     let info = &loaded.info;
     let data = PreparedData::open(&args.data)?;
     info.check_classes(&data.manifest.classes, &data.manifest_path())?;
@@ -162,9 +163,9 @@ pub fn evaluate(args: &EvalArgs) -> Result<EvalReport> {
             headings: &headings,
             class_area: info.up_shares(args.up_score.unwrap_or(usage.up_score))?,
         };
-        score_auto_up(&loaded.model, &bundles, &auto, &how, &device, &workers)?
+        score_auto_up(members, &bundles, &auto, &how, &device, &workers)?
     } else {
-        let s = score_with(&loaded.model, &bundles, &how, &device, &workers)?;
+        let s = score_with(members, &bundles, &how, &device, &workers)?;
         (s, Vec::new())
     };
     let secs = t0.elapsed().as_secs_f64();
@@ -377,12 +378,12 @@ pub fn score(
         attention,
         headings: 1,
     };
-    score_with(model, bundles, &how, device, workers)
+    score_with(std::slice::from_ref(model), bundles, &how, device, workers)
 }
 
-/// [`score`] with every setting of `met eval`.
+/// [`score`] with every setting of `met eval`, for one model or an ensemble's `members`.
 pub fn score_with(
-    model: &MeT,
+    members: &[MeT],
     bundles: &[&Bundle],
     how: &Scoring,
     device: &Device,
@@ -390,7 +391,7 @@ pub fn score_with(
 ) -> Result<Scores> {
     let micro = how.micro.max(1);
     let chunks: Vec<&[&Bundle]> = bundles.chunks(micro).collect();
-    let num_classes = model.config().num_classes;
+    let num_classes = num_classes(members)?;
     let mut scores = Scores {
         per_mesh: Vec::with_capacity(bundles.len()),
         metrics: Metrics::new(num_classes),
@@ -399,7 +400,7 @@ pub fn score_with(
     let (mut loss_sum, mut loss_n) = (0.0, 0usize);
     workers.ordered(
         chunks.len(),
-        |c| score_chunk(model, chunks[c], how, device),
+        |c| score_chunk(members, chunks[c], how, device),
         |c, rows| {
             for (j, row) in rows.into_iter().enumerate() {
                 let (predicted, loss, confidence) = row;
@@ -429,20 +430,30 @@ pub fn score_with(
     Ok(scores)
 }
 
-/// logits: [B, N, C] of `chunk`; with several headings, the log of the class probabilities
-/// averaged over the headings (a logit whose softmax is that mean).
+/// The classes of the first of `members`, which an ensemble's members share.
+fn num_classes(members: &[MeT]) -> Result<usize> {
+    members
+        .first()
+        .map(|m| m.config().num_classes)
+        .ok_or_else(|| Error::invalid("an ensemble without members"))
+}
+
+/// logits: [B, N, C] of `chunk` under one model or an ensemble's `members` (at least one);
+/// with several members or headings, the log of the class probabilities averaged over every
+/// member and heading (a logit whose softmax is that mean).
 pub fn chunk_logits(
-    model: &MeT,
+    members: &[MeT],
     chunk: &[&Bundle],
     attention: Attention,
     headings: usize,
     device: &Device,
 ) -> Result<candle_core::Tensor> {
-    if headings <= 1 {
+    if let ([model], 0 | 1) = (members, headings) {
         let input = Batch::from_bundles(chunk, device)?;
         return Ok(model.forward(&input, attention, false)?.detach());
     }
     let mut sum: Option<candle_core::Tensor> = None;
+    let headings = headings.max(1);
     for k in 0..headings {
         let angle = std::f64::consts::TAU * k as f64 / headings as f64;
         let turned: Vec<Bundle> = chunk
@@ -450,16 +461,20 @@ pub fn chunk_logits(
             .map(|b| crate::augment::turned(b, &crate::augment::rotation_about_y(angle)))
             .collect();
         let refs: Vec<&Bundle> = turned.iter().collect();
-        let logits = model.forward(&Batch::from_bundles(&refs, device)?, attention, false)?;
-        let p = candle_nn::ops::softmax_last_dim(&logits.detach())?;
-        sum = Some(match sum {
-            None => p,
-            Some(s) => (s + p)?,
-        });
+        let input = Batch::from_bundles(&refs, device)?;
+        for model in members {
+            let logits = model.forward(&input, attention, false)?;
+            let p = candle_nn::ops::softmax_last_dim(&logits.detach())?;
+            sum = Some(match sum {
+                None => p,
+                Some(s) => (s + p)?,
+            });
+        }
     }
+    let passes = headings * members.len();
     let mean = sum
-        .expect("headings > 1")
-        .affine(1.0 / headings as f64, 0.0)?;
+        .ok_or_else(|| Error::invalid("an ensemble without members"))?
+        .affine(1.0 / passes as f64, 0.0)?;
     // A probability that underflowed to 0 would give an infinite loss.
     Ok(mean.maximum(1e-30f64)?.log()?)
 }
@@ -469,12 +484,12 @@ type ChunkRow = (Vec<u32>, Option<f64>, f64);
 
 /// Every mesh of one chunk.
 fn score_chunk(
-    model: &MeT,
+    members: &[MeT],
     chunk: &[&Bundle],
     how: &Scoring,
     device: &Device,
 ) -> Result<Vec<ChunkRow>> {
-    let logits = chunk_logits(model, chunk, how.attention, how.headings, device)?;
+    let logits = chunk_logits(members, chunk, how.attention, how.headings, device)?;
     let targets = crate::data::targets(chunk, device)?;
     let losses = crate::data::weighted_cross_entropy(&logits, &targets)?.to_vec1::<f32>()?;
     let rows = crate::data::argmax_rows(&logits)?;
@@ -507,7 +522,7 @@ pub struct AutoUp<'a> {
 /// up, keeping per mesh the best by [`crate::orient::up_score`]; returns the scores and the
 /// axis kept per mesh.
 pub fn score_auto_up(
-    model: &MeT,
+    members: &[MeT],
     bundles: &[&Bundle],
     auto: &AutoUp,
     how: &Scoring,
@@ -528,11 +543,11 @@ pub fn score_auto_up(
             })
             .collect();
         let refs: Vec<&Bundle> = turned.iter().collect();
-        tries.push(score_with(model, &refs, how, device, workers)?.per_mesh);
+        tries.push(score_with(members, &refs, how, device, workers)?.per_mesh);
     }
     let mut scores = Scores {
         per_mesh: Vec::with_capacity(bundles.len()),
-        metrics: Metrics::new(model.config().num_classes),
+        metrics: Metrics::new(num_classes(members)?),
         loss: None,
     };
     let (mut loss_sum, mut loss_n, mut found) = (0.0, 0usize, Vec::new());

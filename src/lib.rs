@@ -18,6 +18,7 @@ pub mod checkpoint;
 pub mod data;
 pub mod dataset;
 pub mod device;
+pub mod ensemble;
 pub mod error;
 pub mod eval;
 pub mod features;

@@ -189,11 +189,11 @@ impl Predictor {
         let bundle = &prepared.bundle;
         info.check_fits(bundle, path)?;
         let attention = self.attention.unwrap_or(info.attention);
-        let model = &self.loaded.model;
+        let members = &self.loaded.members;
         let (probs, found) = match self.up {
             UpAxis::Auto => self.most_confident_up(bundle, attention)?,
             _ => (
-                face_probabilities(model, &[bundle], attention, self.headings, &self.device)?
+                face_probabilities(members, &[bundle], attention, self.headings, &self.device)?
                     .remove(0),
                 None,
             ),
@@ -223,8 +223,8 @@ impl Predictor {
             .map(|u| crate::augment::turned(bundle, &u.to_y_up()))
             .collect();
         let refs: Vec<&Bundle> = turned.iter().collect();
-        let model = &self.loaded.model;
-        let mut probs = face_probabilities(model, &refs, attention, self.headings, &self.device)?;
+        let members = &self.loaded.members;
+        let mut probs = face_probabilities(members, &refs, attention, self.headings, &self.device)?;
         let (f, area) = (bundle.num_faces(), &bundle.area[..bundle.num_faces()]);
         let scores: Vec<f64> = probs
             .iter()
@@ -297,15 +297,15 @@ fn input_labels(
 }
 
 /// probabilities: [bundles][N][C] class probabilities, the mean over `headings` headings
-/// about the up axis (one forward pass each).
+/// about the up axis and an ensemble's members (one forward pass each).
 fn face_probabilities(
-    model: &crate::model::MeT,
+    members: &[crate::model::MeT],
     bundles: &[&Bundle],
     attention: Attention,
     headings: usize,
     device: &candle_core::Device,
 ) -> Result<Vec<Vec<Vec<f32>>>> {
-    let logits = crate::eval::chunk_logits(model, bundles, attention, headings, device)?;
+    let logits = crate::eval::chunk_logits(members, bundles, attention, headings, device)?;
     let probs = candle_nn::ops::softmax_last_dim(&logits)?;
     Ok(probs.to_vec3::<f32>()?)
 }

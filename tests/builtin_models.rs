@@ -123,7 +123,7 @@ fn coseg_builtins_label_their_fixture_meshes() {
 /// Every built-in model (the f16 weights compiled into the binary) scores each fixture test
 /// mesh as the committed `results/<set>/eval.json` (the f32 run's `met eval` on the whole test
 /// split) says, within half a point: what the README's table claims is what the binary does.
-/// (The human model is below the paper on these SHREC meshes, 75-86%; this pins it.)
+/// (The human model is below the paper on these SHREC meshes, 72-87%; this pins it.)
 #[test]
 fn builtins_reproduce_the_committed_per_mesh_scores() {
     let tmp = tempfile::tempdir().unwrap();
@@ -145,7 +145,7 @@ fn builtins_reproduce_the_committed_per_mesh_scores() {
 
 /// The human model labels meshes of its training distribution (two fixture training meshes)
 /// at 90% or more, as its validation accuracy (93%) says; the SHREC test meshes, other people
-/// in other poses, are its weakness (75-86% on the three fixtures, above).
+/// in other poses, are its weakness (72-87% on the three fixtures, above).
 #[test]
 fn human_builtin_labels_its_training_fixture_meshes() {
     let tmp = tempfile::tempdir().unwrap();
@@ -436,16 +436,18 @@ fn unknown_model_name_lists_the_builtins() {
     assert!(!out.exists());
 }
 
-/// The f32 weights of the default model are kept in results/human_seg/best (the other three
-/// were compared at export; see `met_models_lists_the_four`).
+/// The f32 weights of the default model (an ensemble of two) are kept in
+/// results/human_seg/best (the other three were compared at export; see
+/// `met_models_lists_the_four`).
 #[test]
 fn f16_human_labels_equal_f32_labels() {
     let f32_dir = root().join("results/human_seg/best");
     let tmp = tempfile::tempdir().unwrap();
     let data = prep("human_seg", tmp.path());
     let device = candle_core::Device::Cpu;
-    let a = met::checkpoint::load(&f32_dir, &device).unwrap();
+    let a = met::ensemble::load(&f32_dir, &device).unwrap();
     let b = met::builtin::find("human").unwrap().load(&device).unwrap();
+    assert_eq!((a.members.len(), b.members.len()), (2, 2));
     let prepared = met::data::PreparedData::open(&data).unwrap();
     let mut samples = prepared.load_split("test").unwrap();
     samples.extend(prepared.load_split("train").unwrap());

@@ -201,8 +201,7 @@ fn bundle_probabilities(run: &Path, b: &met::bundle::Bundle) -> Vec<Vec<f32>> {
     let dev = candle_core::Device::Cpu;
     let loaded = met::checkpoint::load(run, &dev).unwrap();
     let batch = met::model::Batch::from_bundles(&[b], &dev).unwrap();
-    let logits = loaded
-        .model
+    let logits = loaded.members[0]
         .forward(&batch, loaded.info.attention, false)
         .unwrap();
     let p = candle_nn::ops::softmax_last_dim(&logits.squeeze(0).unwrap()).unwrap();

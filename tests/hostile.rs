@@ -610,3 +610,42 @@ fn closed_stdout_is_success() {
     assert_eq!(text.trim(), "0", "exit status of met; stderr: {err}");
     assert!(!err.contains("panicked"), "{err}");
 }
+
+/// An ensemble directory (met::ensemble) whose ensemble.json is not valid, names a member
+/// outside it or one that is not there, or is of a newer version, is refused in one line
+/// naming the file or member; the same directory intact labels the mesh.
+#[test]
+fn predict_refuses_a_broken_ensemble() {
+    let dir = tempfile::tempdir().unwrap();
+    let (model, _, _) = tiny_model(dir.path(), small_prep());
+    let mesh = dir.path().join("m.off");
+    write_off(&mesh, &grid(3));
+    let ens = dir.path().join("ens");
+    met::ensemble::write(&[model.clone(), model], &ens).unwrap();
+    let out = dir.path().join("l.json");
+    let predict = || met(&["predict", s(&mesh), "--model", s(&ens), "-o", s(&out)]);
+    let o = predict();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let json = ens.join("ensemble.json");
+    let with = |members: &str, version: u32| {
+        format!(r#"{{"format": "met-ensemble", "version": {version}, "members": {members}}}"#)
+    };
+    for (text, says) in [
+        (
+            "{".to_string(),
+            vec!["ensemble.json", "not a valid met ensemble"],
+        ),
+        (
+            with(r#"["../model"]"#, 1),
+            vec!["ensemble.json", "not a directory name inside"],
+        ),
+        (with(r#"["0", "7"]"#, 1), vec!["ens/7", "not found"]),
+        (
+            with(r#"["0"]"#, 9),
+            vec!["ensemble.json", "newer than this met"],
+        ),
+    ] {
+        std::fs::write(&json, text).unwrap();
+        fails_with(&predict(), &says);
+    }
+}
