@@ -1,6 +1,6 @@
 //! `met train` flags that a run keeps: --stop-at ends a run early as an interruption would,
 //! --keep-epochs keeps each epoch's model, and --resume continues with the run's own batch
-//! size, micro-batch, lr, schedule and augmentation unless a flag overrides them.
+//! size, micro-batch, lr, schedule, augmentation and epoch count unless a flag overrides them.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -79,20 +79,21 @@ fn stop_at_then_resume_keeps_the_runs_settings() {
     assert_eq!(s["schedule"], "cosine");
     assert_eq!(s["augment"]["rotate"], "axes");
     assert_eq!(s["augment"]["translate"], 0.0);
+    assert_eq!(s["epochs"], 3);
 
+    // No --epochs: the run's 3, not the default 100 (which would also stretch its schedule).
     met(&[
         "train",
         "--data",
         d,
         "--out",
         r,
-        "--epochs",
-        "3",
         "--resume",
         "--keep-epochs",
     ]);
     let s2 = state(&run);
     assert_eq!(s2["epoch"], 3);
+    assert_eq!(s2["epochs"], 3);
     assert_eq!(s2["step"].as_u64().unwrap(), 3 * steps_per_epoch);
     for key in [
         "batch_size",
@@ -103,6 +104,24 @@ fn stop_at_then_resume_keeps_the_runs_settings() {
     ] {
         assert_eq!(s2[key], s[key], "{key} changed on resume");
     }
+    // A run from before state.json held the epoch count needs --epochs to resume.
+    let mut old = s2.clone();
+    old.as_object_mut().unwrap().remove("epochs");
+    let path = run.join("last/state.json");
+    std::fs::write(&path, serde_json::to_string(&old).unwrap()).unwrap();
+    let o = Command::new(MET)
+        .args(["train", "--data", d, "--out", r, "--resume"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(
+        err.trim().lines().count() == 1
+            && err.contains("last/state.json")
+            && err.contains("give --epochs"),
+        "{err}"
+    );
+    std::fs::write(&path, serde_json::to_string(&s2).unwrap()).unwrap();
     let lines = std::fs::read_to_string(run.join("metrics.jsonl")).unwrap();
     assert_eq!(lines.lines().count(), 3);
     // --keep-epochs kept every epoch's model, before and after the resume; the last one is

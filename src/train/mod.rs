@@ -60,9 +60,11 @@ pub struct TrainArgs {
     /// --preset, in_dim and num_classes from the data.
     #[arg(long, value_name = "FILE|JSON")]
     pub config: Option<PathBuf>,
-    /// Total number of epochs (with --resume: up to this many in all).
-    #[arg(long, default_value_t = 100)]
-    pub epochs: usize,
+    /// Total number of epochs, the length of the --schedule [default: 100; with --resume: the
+    /// run's]. With --resume, another value trains up to that many in all and stretches or
+    /// shortens the schedule from there.
+    #[arg(long)]
+    pub epochs: Option<usize>,
     /// Meshes per optimiser step [default: 12; with --resume: the run's].
     #[arg(long)]
     pub batch_size: Option<usize>,
@@ -184,6 +186,7 @@ fn parse_warp(s: &str) -> std::result::Result<f32, String> {
     }
 }
 
+const DEFAULT_EPOCHS: usize = 100;
 const DEFAULT_MICRO_BATCH: usize = 1;
 const DEFAULT_BATCH_SIZE: usize = 12;
 
@@ -192,16 +195,32 @@ pub fn run(args: &TrainArgs) -> Result<()> {
     let Some(mut run) = Run::set_up(args)? else {
         return Ok(());
     };
-    let last_epoch = args.stop_at.map_or(args.epochs, |s| s.min(args.epochs));
+    let last_epoch = args.stop_at.map_or(run.epochs, |s| s.min(run.epochs));
     for epoch in run.start_epoch + 1..=last_epoch {
         run.epoch(epoch)?;
     }
     Ok(())
 }
 
+/// The run's length in epochs: `--epochs`, else the resumed run's, else [`DEFAULT_EPOCHS`].
+/// A resumed run from before state.json recorded it needs `--epochs`: taking the default
+/// would silently change the length of its schedule.
+fn run_epochs(args: &TrainArgs, resumed: Option<&TrainState>, last: &Path) -> Result<usize> {
+    match (args.epochs, resumed) {
+        (Some(e), _) => Ok(e),
+        (None, None) => Ok(DEFAULT_EPOCHS),
+        (None, Some(st)) => st.epochs.ok_or_else(|| {
+            Error::input(
+                last.join(STATE_FILE),
+                "records no epoch count (a run from before met stored it): give --epochs",
+            )
+        }),
+    }
+}
+
 /// Check the flags that need no file.
 fn check_args(args: &TrainArgs) -> Result<()> {
-    if args.epochs == 0 {
+    if args.epochs == Some(0) {
         return Err(Error::invalid("--epochs must be at least 1"));
     }
     if let Some(lr) = args.lr.filter(|lr| !(lr.is_finite() && *lr > 0.0)) {
@@ -303,6 +322,8 @@ struct Run<'a> {
     /// Best score so far (the one in `best/`).
     best: Option<f64>,
     start_epoch: usize,
+    /// Epochs of the whole run (`--epochs`, or the resumed run's).
+    epochs: usize,
     last_dir: PathBuf,
     best_dir: PathBuf,
 }
@@ -332,6 +353,7 @@ impl<'a> Run<'a> {
             samples.extend(labelled_split(&data, v, "to validate on")?);
         }
         let (batch_size, micro, params) = batching_and_optimiser(args, resumed.as_ref())?;
+        let epochs = run_epochs(args, resumed.as_ref(), &last_dir)?;
         let mut info = model_info(args, resumed.is_some(), &last_dir, &data, &samples)?;
         if info.class_area.is_none() {
             let split: Vec<&Bundle> = samples[..split_len].iter().map(|s| &s.bundle).collect();
@@ -369,6 +391,7 @@ impl<'a> Run<'a> {
             history: Vec::new(),
             best: None,
             start_epoch: 0,
+            epochs,
             last_dir,
             best_dir,
         };
@@ -377,12 +400,12 @@ impl<'a> Run<'a> {
             None => crate::model::seeded_init(&run.varmap, run.seed)?,
         }
         run.split(resumed.as_ref())?;
-        if run.start_epoch >= args.epochs {
+        if run.start_epoch >= run.epochs {
             eprintln!(
                 "met: {} already has {} epochs (--epochs {}); nothing to do",
                 args.out.display(),
                 run.start_epoch,
-                args.epochs
+                run.epochs
             );
             return Ok(None);
         }
@@ -448,7 +471,7 @@ impl<'a> Run<'a> {
             self.info.classes.len(),
             count_params(&self.varmap),
             self.start_epoch + 1,
-            self.args.epochs,
+            self.epochs,
             self.batch_size,
             self.micro,
             self.info.attention,
@@ -498,7 +521,7 @@ impl<'a> Run<'a> {
         self.checkpoint(epoch, score, improved, line.clone())?;
         eprintln!(
             "epoch {epoch}/{}: train loss {:.4} acc {:.2}% | val loss {} acc {} | {:.1} s, {:.2} meshes/s{}",
-            self.args.epochs,
+            self.epochs,
             line.train_loss,
             100.0 * line.train_accuracy,
             val_loss.map_or("-".into(), |v| format!("{v:.4}")),
@@ -555,6 +578,7 @@ impl<'a> Run<'a> {
             micro_batch: self.micro,
             augment: self.augment,
             schedule: self.schedule,
+            epochs: Some(self.epochs),
         };
         // metrics.jsonl first: a kill before `last/` is replaced re-runs this epoch and
         // `read_history` drops the line again.
@@ -585,7 +609,7 @@ impl<'a> Run<'a> {
     /// One pass over `order`; returns (mean loss per mesh, area-weighted train accuracy).
     fn train_epoch(&mut self, order: &[usize], epoch: usize) -> Result<(f64, f64)> {
         let steps = self.steps_per_epoch();
-        let total_steps = steps * self.args.epochs as u64;
+        let total_steps = steps * self.epochs as u64;
         let bar = progress_bar(steps, epoch);
         let plain = !std::io::stderr().is_terminal();
         let t0 = Instant::now();

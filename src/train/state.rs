@@ -31,6 +31,10 @@ pub struct TrainState {
     /// Learning-rate schedule (runs from before schedules were constant).
     #[serde(default)]
     pub schedule: Schedule,
+    /// Epochs of the whole run (`--epochs`), which the schedule spans; `--resume` keeps them.
+    /// None in runs from before it was recorded.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub epochs: Option<usize>,
 }
 
 /// One line of `metrics.jsonl`.
