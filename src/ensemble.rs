@@ -128,6 +128,7 @@ pub fn combine(members: Vec<LoadedModel>, path: &Path, origin: String) -> Result
         ..
     } = first;
     let mut shares = info.class_area.clone();
+    let mut summed = 1.0;
     for (i, m) in members.enumerate() {
         check_compatible(&info, &m.info).map_err(|why| {
             Error::input(
@@ -138,10 +139,10 @@ pub fn combine(members: Vec<LoadedModel>, path: &Path, origin: String) -> Result
         shares = shares
             .zip(m.info.class_area.as_ref())
             .map(|(s, o)| s.iter().zip(o).map(|(a, b)| a + b).collect());
+        summed += 1.0;
         models.extend(m.members);
     }
-    let n = models.len() as f64;
-    info.class_area = shares.map(|s| s.iter().map(|x| x / n).collect());
+    info.class_area = shares.map(|s| s.iter().map(|x| x / summed).collect());
     Ok(LoadedModel {
         info,
         members: models,
