@@ -88,6 +88,17 @@ train coseg_vases "${base[@]}" --rotate up --stretch 0.15 --epochs 150
 # test) and an 18-epoch run (90.5% validation, 87.8% test).
 train coseg_aliens "${base[@]}" --rotate up --stretch 0.15 --epochs 150
 
+# DROPOUT 0.3 on vases and aliens (the human set's choice, below; met at c761642, -j 1, the two
+# side by side, ~13-20 s an epoch), not chosen on validation: aliens 97.51% (epoch 95) against
+# 97.66%, vases 95.36% (92) against 95.94%. Ensembles of each with the run above
+# (examples/make_ensemble): aliens 97.77%, vases 95.81%; the aliens pair's 0.11 points (on
+# 10 meshes) did not make it the built-in, whose weights would take the repository's past
+# the 40 MB budget (results/human_seg/best holds the human pair in f32 for the f16 test).
+#   for set in coseg_vases coseg_aliens; do
+#     "$MET" train --data "$WORK/prep/$set" --out "$WORK/runs/${set}_d3" "${base[@]}" --rotate up \
+#       --stretch 0.15 --epochs 150 --config '{"dropout": 0.3}' -j 1 &
+#   done; wait
+
 # UPRIGHT: the y-up copy, rotated about the up axis only, with per-axis random scaling
 # (--stretch 0.15), 100 epochs in one cosine schedule (met at 82fe05e, -j 1, beside two or
 # three other runs). It is used with `--up auto` (the six signed axes tried, the most
