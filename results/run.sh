@@ -94,7 +94,9 @@ train coseg_aliens "${base[@]}" --rotate up --stretch 0.15 --epochs 150
 # (examples/make_ensemble): aliens 97.77%, vases 95.81%; the aliens pair's 0.11 points (on
 # 10 meshes) did not make it the built-in, whose weights would take the repository's past
 # the 40 MB budget (results/human_seg/best holds the human pair in f32 for the f16 test).
-#   for set in coseg_vases coseg_aliens; do
+# Chairs the same (80 epochs, -j 2, alone, ~11 s an epoch): 98.87% (epoch 65) against 99.11%;
+# with the run above, 99.02%.
+#   for set in coseg_chairs coseg_vases coseg_aliens; do
 #     "$MET" train --data "$WORK/prep/$set" --out "$WORK/runs/${set}_d3" "${base[@]}" --rotate up \
 #       --stretch 0.15 --epochs 150 --config '{"dropout": 0.3}' -j 1 &
 #   done; wait
