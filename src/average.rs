@@ -107,10 +107,8 @@ fn same_path(a: &Path, b: &Path) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::model::{Attention, Config, MeT};
+    use crate::model::{Attention, Config};
     use crate::prep::PrepSettings;
-    use candle_core::DType;
-    use candle_nn::{VarBuilder, VarMap};
 
     /// A one-layer model directory at `dir` whose every weight is its init plus `offset`.
     fn model_dir(dir: &Path, layers: usize, offset: f64) -> Vec<(String, Vec<f32>)> {
@@ -122,18 +120,7 @@ mod tests {
             vec!["a".into(), "b".into()],
             Attention::Compact,
         );
-        let varmap = VarMap::new();
-        MeT::new(
-            &info.model,
-            VarBuilder::from_varmap(&varmap, DType::F32, &Device::Cpu),
-        )
-        .unwrap();
-        let tensors: Vec<(String, Tensor)> = checkpoint::varmap_tensors(&varmap)
-            .into_iter()
-            .map(|(k, t)| (k, (t + offset).unwrap()))
-            .collect();
-        let weights = checkpoint::model_bytes(&info, &tensors).unwrap();
-        checkpoint::write_dir(dir, |d| checkpoint::write_model_bytes(d, &info, &weights)).unwrap();
+        let tensors = checkpoint::testing::write_offset_model(dir, &info, offset);
         let mut values: Vec<(String, Vec<f32>)> = tensors
             .into_iter()
             .map(|(k, t)| (k, t.flatten_all().unwrap().to_vec1().unwrap()))

@@ -561,6 +561,34 @@ pub fn assign_varmap(
     Ok(())
 }
 
+/// Model directories for the tests of the modules that read them (average, ensemble).
+#[cfg(test)]
+pub(crate) mod testing {
+    use super::*;
+
+    /// Write model directory `dir` for `info`, every weight its init plus `offset`; returns
+    /// the weights written.
+    pub(crate) fn write_offset_model(
+        dir: &Path,
+        info: &ModelInfo,
+        offset: f64,
+    ) -> Vec<(String, Tensor)> {
+        let varmap = VarMap::new();
+        MeT::new(
+            &info.model,
+            VarBuilder::from_varmap(&varmap, DType::F32, &Device::Cpu),
+        )
+        .unwrap();
+        let tensors: Vec<(String, Tensor)> = varmap_tensors(&varmap)
+            .into_iter()
+            .map(|(k, t)| (k, (t + offset).unwrap()))
+            .collect();
+        let weights = model_bytes(info, &tensors).unwrap();
+        write_dir(dir, |d| write_model_bytes(d, info, &weights)).unwrap();
+        tensors
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -233,10 +233,8 @@ fn same_dir(a: &Path, b: &Path) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::model::{Attention, Config, MeT};
+    use crate::model::{Attention, Config};
     use crate::prep::PrepSettings;
-    use candle_core::{DType, Tensor};
-    use candle_nn::{VarBuilder, VarMap};
 
     /// A one-layer model directory at `dir` with two `classes`, its weights the init plus
     /// `offset`, the first class holding `0.5 + offset` of the training area.
@@ -250,18 +248,7 @@ mod tests {
         );
         info.model.layers = 1;
         info.class_area = Some(vec![0.5 + offset, 0.5 - offset]);
-        let varmap = VarMap::new();
-        MeT::new(
-            &info.model,
-            VarBuilder::from_varmap(&varmap, DType::F32, &Device::Cpu),
-        )
-        .unwrap();
-        let tensors: Vec<(String, Tensor)> = checkpoint::varmap_tensors(&varmap)
-            .into_iter()
-            .map(|(k, t)| (k, (t + offset).unwrap()))
-            .collect();
-        let weights = checkpoint::model_bytes(&info, &tensors).unwrap();
-        checkpoint::write_dir(dir, |d| checkpoint::write_model_bytes(d, &info, &weights)).unwrap();
+        checkpoint::testing::write_offset_model(dir, &info, offset);
     }
 
     /// probabilities: [faces][classes] of `model` on the strip bundle.

@@ -455,13 +455,18 @@ pub fn chunk_logits(
     let mut sum: Option<candle_core::Tensor> = None;
     let headings = headings.max(1);
     for k in 0..headings {
-        let angle = std::f64::consts::TAU * k as f64 / headings as f64;
-        let turned: Vec<Bundle> = chunk
-            .iter()
-            .map(|b| crate::augment::turned(b, &crate::augment::rotation_about_y(angle)))
-            .collect();
-        let refs: Vec<&Bundle> = turned.iter().collect();
-        let input = Batch::from_bundles(&refs, device)?;
+        // One heading (an ensemble as given): no turned copies of the meshes.
+        let input = if headings == 1 {
+            Batch::from_bundles(chunk, device)?
+        } else {
+            let angle = std::f64::consts::TAU * k as f64 / headings as f64;
+            let turned: Vec<Bundle> = chunk
+                .iter()
+                .map(|b| crate::augment::turned(b, &crate::augment::rotation_about_y(angle)))
+                .collect();
+            let refs: Vec<&Bundle> = turned.iter().collect();
+            Batch::from_bundles(&refs, device)?
+        };
         for model in members {
             let logits = model.forward(&input, attention, false)?;
             let p = candle_nn::ops::softmax_last_dim(&logits.detach())?;
