@@ -47,6 +47,12 @@ struct Args {
     /// The `--up-score` the model is used with by default, as its eval ran.
     #[arg(long)]
     up_score: Option<String>,
+    /// The `--smooth` the model is used with by default, as its eval ran.
+    #[arg(long)]
+    smooth: Option<usize>,
+    /// The `--smooth-crease` the model is used with by default, as its eval ran.
+    #[arg(long)]
+    smooth_crease: Option<f64>,
     /// Prepared data set: its test split checks that the f16 weights label as the f32 ones.
     #[arg(long)]
     data: PathBuf,
@@ -77,6 +83,8 @@ fn main() -> anyhow::Result<()> {
         up: a.up,
         headings: a.headings,
         up_score: a.up_score,
+        smooth: a.smooth,
+        smooth_crease: a.smooth_crease,
     };
     let classes = a
         .classes

@@ -4,7 +4,8 @@
 # checked against f32 on the test split).
 #   results/export.sh SET NAME "DESCRIPTION" CLASSES|- EPOCHS "TRAIN COMMAND" [WORK]
 # UP=auto (or z) scores the test split with that `--up` and makes it the model's default;
-# HEADINGS=K and UP_SCORE=shares the same for `--headings` and `--up-score`.
+# HEADINGS=K, UP_SCORE=shares, SMOOTH=K and SMOOTH_CREASE=S the same for `--headings`,
+# `--up-score`, `--smooth` and `--smooth-crease`.
 set -euo pipefail
 set_name=$1 name=$2 description=$3 classes=$4 epochs=$5 command=$6 work=${7:-work}
 MET=${MET:-target/release/met}
@@ -18,6 +19,8 @@ usage_args=()
 [ -n "${UP:-}" ] && usage_args=(--up "$UP")
 [ -n "${HEADINGS:-}" ] && usage_args+=(--headings "$HEADINGS")
 [ -n "${UP_SCORE:-}" ] && usage_args+=(--up-score "$UP_SCORE")
+[ -n "${SMOOTH:-}" ] && usage_args+=(--smooth "$SMOOTH")
+[ -n "${SMOOTH_CREASE:-}" ] && usage_args+=(--smooth-crease "$SMOOTH_CREASE")
 "$MET" eval --data "$data" --model "$model" "${usage_args[@]}" > "results/$set_name/eval.json" 2> "results/$set_name/eval.txt"
 "$MET" eval --data "$data" --model "$model" "${usage_args[@]}" --turn > "results/$set_name/eval_turned.json" 2> "results/$set_name/eval_turned.txt"
 cp "$run/metrics.jsonl" "results/$set_name/metrics.jsonl"

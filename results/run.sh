@@ -195,17 +195,32 @@ train human_seg "${base[@]}" --rotate up --stretch 0.15 --config '{"dropout": 0.
 target/release/examples/make_ensemble --out "$WORK/runs/human_seg/ensemble" \
   "$WORK/runs/human_seg/epochs/045" "$WORK/runs/human_seg_d1/last"
 
+# SMOOTHING (met at the commit that added src/smooth.rs): the class probabilities smoothed over
+# each mesh before the labels are read off (`--smooth K`, `--smooth-crease S`), on validation
+# only, for K in 0 1 2 4 8 16 32 64 and S none, 1, 0.3, 0.1, 0.03
+# (results/smoothing_validation.txt has every figure):
+#   for k in 0 1 2 4 8 16 32 64; do
+#     "$MET" eval --data "$WORK/prep/human_fd" --split val_adobe --model "$WORK/runs/human_fd_ens" \
+#       --headings 4 --smooth $k              # and --smooth-crease S; likewise each COSEG run on
+#   done                                      # its validation meshes (a split of them, as
+#                                             # examples/split_family makes), one heading
+# The rule, fixed before looking: a set smooths by default where the best setting beats no
+# smoothing by 0.3 points or more on validation, for each model tried. human: K 8, no crease
+# weights: 84.02% -> 84.88% on the held-out people (84.77% with --up auto --turn axes, against
+# 83.88%), 93.21% -> 93.74% on the old validation split. aliens: K 64, S 0.1: 97.66% -> 98.77%
+# (the dropout 0.3 run: 97.51% -> 98.32%). vases (+0.13 and +0.20 at best) and chairs (+0.01
+# and +0.04) keep K 0.
 # Scores on the test split (as it is, and every test mesh turned by a random angle about y),
 # metrics.jsonl, and the built-in models (f16, checked against f32 on the test split).
 cargo build --release --example export_builtin
 results/export.sh coseg_chairs chairs "COSEG chairs (large set): back, seat, legs" back,seat,legs 80 "see results/run.sh (coseg_chairs)" "$WORK"
 results/export.sh coseg_vases vases "COSEG vases (large set): four parts, top to bottom" - 150 "see results/run.sh (coseg_vases)" "$WORK"
-results/export.sh coseg_aliens aliens "COSEG tele-aliens: four parts" - 150 "see results/run.sh (coseg_aliens)" "$WORK"
+SMOOTH=64 SMOOTH_CREASE=0.1 results/export.sh coseg_aliens aliens "COSEG tele-aliens: four parts" - 150 "see results/run.sh (coseg_aliens)" "$WORK"
 # The human model labels each mesh as the mean over 4 headings (HEADINGS=4, its default
 # --headings): labels that do not depend on heading. On the old validation split, with the
 # epoch-78 model and --up auto: 94.25% against 94.21% with 1 heading and 94.24% with 8; on
 # val_adobe (above) 0.09 points lower than 1 heading.
-CHECKPOINT=ensemble UP=auto HEADINGS=4 UP_SCORE=shares results/export.sh human_seg human "Human bodies (Maron et al. 2017): eight parts; the mean of two models" "head,hand,lower arm,upper arm,torso,upper leg,lower leg,foot" 45 "see results/run.sh (human_seg)" "$WORK"
+CHECKPOINT=ensemble UP=auto HEADINGS=4 UP_SCORE=shares SMOOTH=8 results/export.sh human_seg human "Human bodies (Maron et al. 2017): eight parts; the mean of two models" "head,hand,lower arm,upper arm,torso,upper leg,lower leg,foot" 45 "see results/run.sh (human_seg)" "$WORK"
 cp "$WORK/runs/human_seg_d1/metrics.jsonl" results/human_seg/metrics_dropout01.jsonl
 # The f32 weights of the default model, which tests/builtin_models.rs holds the f16 ones to:
 rm -rf results/human_seg/best && cp -r "$WORK/runs/human_seg/ensemble" results/human_seg/best

@@ -61,10 +61,17 @@ pub struct Card {
     /// ("shares"; absent: confidence).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub up_score: Option<String>,
+    /// The `--smooth` of `met predict` and `met eval` with this model when none is given
+    /// (absent: 0, no smoothing).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub smooth: Option<usize>,
+    /// The `--smooth-crease` likewise (absent: none).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub smooth_crease: Option<f64>,
 }
 
 /// How `met predict` and `met eval` use a model when the flags leave it open.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Usage {
     /// `--up`
     pub up: crate::orient::UpAxis,
@@ -72,6 +79,8 @@ pub struct Usage {
     pub headings: usize,
     /// `--up-score`
     pub up_score: crate::orient::UpScore,
+    /// `--smooth` and `--smooth-crease`
+    pub smooth: crate::smooth::Smoothing,
 }
 
 /// The [`Usage`] of `--model arg`: the built-in model's card's, else y up and one heading
@@ -89,11 +98,16 @@ pub fn default_usage(arg: &str) -> Usage {
         .and_then(|c| c.up_score.as_deref())
         .and_then(|u| crate::orient::UpScore::from_str(u, true).ok())
         .unwrap_or_default();
-    let headings = card.and_then(|c| c.headings).unwrap_or(1);
+    let headings = card.as_ref().and_then(|c| c.headings).unwrap_or(1);
+    let smooth = crate::smooth::Smoothing {
+        steps: card.as_ref().and_then(|c| c.smooth).unwrap_or(0),
+        crease: card.and_then(|c| c.smooth_crease),
+    };
     Usage {
         up,
         headings,
         up_score,
+        smooth,
     }
 }
 
@@ -244,6 +258,12 @@ fn usage_line(c: &Card) -> String {
     }
     if let Some(u) = &c.up_score {
         flags.push(format!("--up-score {u}"));
+    }
+    if let Some(k) = c.smooth.filter(|&k| k != 0) {
+        flags.push(format!("--smooth {k}"));
+    }
+    if let Some(s) = c.smooth_crease {
+        flags.push(format!("--smooth-crease {s}"));
     }
     if flags.is_empty() {
         String::new()

@@ -10,6 +10,7 @@ use crate::metrics::{self, MeshPrediction, Metrics, Summary};
 use crate::model::{Attention, Batch, MeT};
 use crate::orient::{Up, UpAxis, UpScore};
 use crate::parallel::Workers;
+use crate::smooth::Smoothing;
 use candle_core::Device;
 use std::path::{Path, PathBuf};
 
@@ -58,6 +59,15 @@ pub struct EvalArgs {
     /// [default: the built-in model's (4 for human), else 1]
     #[arg(long, value_name = "K")]
     pub headings: Option<usize>,
+    /// Smooth the class probabilities over the mesh surface in K steps before reading off the
+    /// labels (each step moves a face's probabilities half-way to its neighbours' mean; 0:
+    /// none). [default: the built-in model's (see `met models`), else 0]
+    #[arg(long, value_name = "K")]
+    pub smooth: Option<usize>,
+    /// With --smooth: a neighbour across a fold weighs exp(-(1 - cos angle) / S), so labels
+    /// stop at creases. [default: the built-in model's, else none: weights by area only]
+    #[arg(long, value_name = "S")]
+    pub smooth_crease: Option<f64>,
     /// Also draw the confusion matrix (rows: truth, columns: predicted) as a PNG (or .svg).
     #[arg(long, value_name = "FILE")]
     pub confusion_png: Option<PathBuf>,
@@ -114,6 +124,8 @@ pub fn evaluate(args: &EvalArgs) -> Result<EvalReport> {
     let usage = crate::builtin::default_usage(&args.model);
     let headings_averaged = args.headings.unwrap_or(usage.headings);
     check_headings(headings_averaged)?;
+    let smooth = usage.smooth.with_flags(args.smooth, args.smooth_crease);
+    smooth.check()?;
     let device = args.device.device()?;
     let workers = Workers::new(args.jobs, &device)?;
     let loaded = crate::builtin::load_model(&args.model, &device)?;
@@ -157,6 +169,7 @@ pub fn evaluate(args: &EvalArgs) -> Result<EvalReport> {
         micro: args.batch_size,
         attention,
         headings: headings_averaged,
+        smooth,
     };
     let (scores, found) = if up == UpAxis::Auto {
         let auto = AutoUp {
@@ -361,6 +374,8 @@ pub struct Scoring {
     pub attention: Attention,
     /// Headings about the up axis whose class probabilities are averaged (1: as given).
     pub headings: usize,
+    /// Smoothing of the probabilities over each mesh ([`crate::smooth`]).
+    pub smooth: Smoothing,
 }
 
 /// Run `model` in eval mode over `bundles`: `micro` meshes per forward pass, the passes spread
@@ -377,6 +392,7 @@ pub fn score(
         micro,
         attention,
         headings: 1,
+        smooth: Smoothing::default(),
     };
     score_with(std::slice::from_ref(model), bundles, &how, device, workers)
 }
@@ -484,6 +500,26 @@ pub fn chunk_logits(
     Ok(mean.maximum(1e-30f64)?.log()?)
 }
 
+/// logits: [B, N, C] of `chunk`, as the log of its class probabilities smoothed over each
+/// mesh (unchanged without smoothing steps).
+fn smoothed_logits(
+    logits: candle_core::Tensor,
+    chunk: &[&Bundle],
+    how: &Smoothing,
+) -> Result<candle_core::Tensor> {
+    if how.steps == 0 {
+        return Ok(logits);
+    }
+    let mut probs = candle_nn::ops::softmax_last_dim(&logits)?.to_vec3::<f32>()?;
+    for (p, b) in probs.iter_mut().zip(chunk) {
+        crate::smooth::smooth(p, b, how);
+    }
+    let flat: Vec<f32> = probs.into_iter().flatten().flatten().collect();
+    let smoothed = candle_core::Tensor::from_vec(flat, logits.shape(), logits.device())?;
+    // A probability that underflowed to 0 would give an infinite loss.
+    Ok(smoothed.maximum(1e-30f64)?.log()?)
+}
+
 /// One mesh of a chunk: (predicted rows, loss of a labelled mesh, confidence).
 type ChunkRow = (Vec<u32>, Option<f64>, f64);
 
@@ -495,6 +531,7 @@ fn score_chunk(
     device: &Device,
 ) -> Result<Vec<ChunkRow>> {
     let logits = chunk_logits(members, chunk, how.attention, how.headings, device)?;
+    let logits = smoothed_logits(logits, chunk, &how.smooth)?;
     let targets = crate::data::targets(chunk, device)?;
     let losses = crate::data::weighted_cross_entropy(&logits, &targets)?.to_vec1::<f32>()?;
     let rows = crate::data::argmax_rows(&logits)?;

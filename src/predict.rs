@@ -18,6 +18,7 @@ use crate::model::Attention;
 use crate::orient::Up;
 pub use crate::orient::UpAxis;
 use crate::output::{self, txt::TextFormat, ColorMode, Labelled, LegendEntry};
+use crate::smooth::Smoothing;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
@@ -50,6 +51,15 @@ pub struct PredictArgs {
     /// else 1]
     #[arg(long, value_name = "K")]
     pub headings: Option<usize>,
+    /// Smooth the class probabilities over the mesh surface in K steps before reading off the
+    /// labels (each step moves a face's probabilities half-way to its neighbours' mean; 0:
+    /// none). [default: the built-in model's (see `met models`), else 0]
+    #[arg(long, value_name = "K")]
+    pub smooth: Option<usize>,
+    /// With --smooth: a neighbour across a fold weighs exp(-(1 - cos angle) / S), so labels
+    /// stop at creases. [default: the built-in model's, else none: weights by area only]
+    #[arg(long, value_name = "S")]
+    pub smooth_crease: Option<f64>,
     /// One mesh: where to write labels.json (one 0-based label per input face, the class
     /// names and colours). Several meshes or a folder: the output folder.
     #[arg(short = 'o', long)]
@@ -131,6 +141,7 @@ pub struct Predictor {
     up: UpAxis,
     /// Headings whose probabilities are averaged (1: the mesh as given).
     headings: usize,
+    smooth: Smoothing,
     /// The class shares `--up auto` weighs (`--up-score shares`).
     class_area: Option<Vec<f64>>,
     attention: Option<Attention>,
@@ -144,6 +155,8 @@ impl Predictor {
         let usage = crate::builtin::default_usage(&args.model);
         let headings = args.headings.unwrap_or(usage.headings);
         crate::eval::check_headings(headings)?;
+        let smooth = usage.smooth.with_flags(args.smooth, args.smooth_crease);
+        smooth.check()?;
         let loaded = crate::builtin::load_model(&args.model, &device)?;
         let up_score = args.up_score.unwrap_or(usage.up_score);
         let class_area = loaded.info.up_shares(up_score)?.map(<[f64]>::to_vec);
@@ -152,6 +165,7 @@ impl Predictor {
             device,
             up: args.up.unwrap_or(usage.up),
             headings,
+            smooth,
             class_area,
             attention: args.attention,
             probabilities: args.probabilities,
@@ -189,14 +203,9 @@ impl Predictor {
         let bundle = &prepared.bundle;
         info.check_fits(bundle, path)?;
         let attention = self.attention.unwrap_or(info.attention);
-        let members = &self.loaded.members;
         let (probs, found) = match self.up {
             UpAxis::Auto => self.most_confident_up(bundle, attention)?,
-            _ => (
-                face_probabilities(members, &[bundle], attention, self.headings, &self.device)?
-                    .remove(0),
-                None,
-            ),
+            _ => (self.probabilities(&[bundle], attention)?.remove(0), None),
         };
         let labels = input_labels(&probs, &prepared, path, self.probabilities)?;
         Ok((
@@ -223,8 +232,7 @@ impl Predictor {
             .map(|u| crate::augment::turned(bundle, &u.to_y_up()))
             .collect();
         let refs: Vec<&Bundle> = turned.iter().collect();
-        let members = &self.loaded.members;
-        let mut probs = face_probabilities(members, &refs, attention, self.headings, &self.device)?;
+        let mut probs = self.probabilities(&refs, attention)?;
         let (f, area) = (bundle.num_faces(), &bundle.area[..bundle.num_faces()]);
         let scores: Vec<f64> = probs
             .iter()
@@ -236,6 +244,25 @@ impl Predictor {
             .collect();
         let best = crate::orient::most_confident(&scores);
         Ok((probs.swap_remove(best), Some(Up::ALL[best])))
+    }
+}
+
+impl Predictor {
+    /// probabilities: [bundles][N][C] class probabilities: the mean over the headings and an
+    /// ensemble's members (one forward pass each), smoothed over each mesh.
+    fn probabilities(
+        &self,
+        bundles: &[&Bundle],
+        attention: Attention,
+    ) -> Result<Vec<Vec<Vec<f32>>>> {
+        let members = &self.loaded.members;
+        let logits =
+            crate::eval::chunk_logits(members, bundles, attention, self.headings, &self.device)?;
+        let mut probs = candle_nn::ops::softmax_last_dim(&logits)?.to_vec3::<f32>()?;
+        for (p, b) in probs.iter_mut().zip(bundles) {
+            crate::smooth::smooth(p, b, &self.smooth);
+        }
+        Ok(probs)
     }
 }
 
@@ -294,20 +321,6 @@ fn input_labels(
         probabilities,
         up: None,
     })
-}
-
-/// probabilities: [bundles][N][C] class probabilities, the mean over `headings` headings
-/// about the up axis and an ensemble's members (one forward pass each).
-fn face_probabilities(
-    members: &[crate::model::MeT],
-    bundles: &[&Bundle],
-    attention: Attention,
-    headings: usize,
-    device: &candle_core::Device,
-) -> Result<Vec<Vec<Vec<f32>>>> {
-    let logits = crate::eval::chunk_logits(members, bundles, attention, headings, device)?;
-    let probs = candle_nn::ops::softmax_last_dim(&logits)?;
-    Ok(probs.to_vec3::<f32>()?)
 }
 
 /// The files written for one mesh.

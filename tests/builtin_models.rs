@@ -69,6 +69,11 @@ fn met_models_lists_the_four() {
     assert_eq!(human["up"], "auto");
     // ... and labels each as the mean over four headings (`--headings 4`).
     assert_eq!(human["headings"], 4);
+    // Smoothing chosen on validation: human 8 steps, aliens 64 with crease 0.1, the others none.
+    assert_eq!(human["smooth"], 8);
+    assert_eq!(cards[0]["smooth"], 64);
+    assert_eq!(cards[0]["smooth_crease"], 0.1);
+    assert!(cards[1]["smooth"].is_null() && cards[3]["smooth"].is_null());
     for (c, (_, set)) in cards.iter().zip(MODELS) {
         // The card quotes the committed `met eval` result of its data set.
         let eval = std::fs::read_to_string(root().join("results").join(set).join("eval.json"));
@@ -292,6 +297,52 @@ fn eval_headings_averages_turned_passes() {
     );
     let args = ["eval", "--model", "vases", "--data", d, "--headings", "0"];
     fails_in_one_line(&args, "--headings 0");
+}
+
+/// `met eval --smooth`: the aliens model's default (64 steps, crease 0.1) labels the fixture
+/// meshes otherwise than `--smooth 0`, each within a few points; bad values are refused in one
+/// line.
+#[test]
+fn eval_smooth_flags_change_the_labels() {
+    let tmp = tempfile::tempdir().unwrap();
+    let data = prep("coseg_aliens", tmp.path());
+    let d = data.to_str().unwrap();
+    let scores = |extra: &[&str]| -> Vec<(String, f64)> {
+        let mut args = vec!["eval", "--model", "aliens", "--data", d];
+        args.extend_from_slice(extra);
+        per_mesh(&serde_json::from_str(&ok(&args)).unwrap())
+    };
+    let (smoothed, raw) = (scores(&[]), scores(&["--smooth", "0"]));
+    assert_ne!(smoothed, raw);
+    for (a, b) in smoothed.iter().zip(&raw) {
+        assert!((a.1 - b.1).abs() < 0.05, "{a:?} {b:?}");
+    }
+    let args = ["eval", "--model", "aliens", "--data", d, "--smooth", "5000"];
+    fails_in_one_line(&args, "--smooth 5000");
+    let args = [
+        "eval",
+        "--model",
+        "aliens",
+        "--data",
+        d,
+        "--smooth-crease",
+        "0",
+    ];
+    fails_in_one_line(&args, "--smooth-crease 0");
+    let mesh = root().join("fixtures/meshcnn/coseg_aliens/test/10.obj");
+    let out = tmp.path().join("labels.json");
+    let (mesh, out) = (mesh.to_str().unwrap(), out.to_str().unwrap());
+    let args = [
+        "predict",
+        mesh,
+        "-o",
+        out,
+        "--model",
+        "aliens",
+        "--smooth-crease",
+        "nan",
+    ];
+    fails_in_one_line(&args, "--smooth-crease NaN");
 }
 
 /// `mesh` with every vertex v written as `turn(v)`.

@@ -1,0 +1,257 @@
+//! `--smooth`: the model's class probabilities averaged over the mesh surface before the labels
+//! are read off, so that a face agrees with its neighbours unless the model is sure of it.
+//! Each step moves every face's probabilities half-way to the mean of its dual-graph
+//! neighbours' (weighted by their area); with `--smooth-crease S` a neighbour across a fold
+//! weighs less, exp(-(1 - n_i . n_j) / S), so labels spread along a part and stop at the creases
+//! between parts. The step counts of the built-in models were chosen on validation (README).
+//!
+//! Written by hand: a few lines of neighbour averaging that no mesh crate offers on this graph.
+
+use crate::bundle::Bundle;
+use crate::error::{Error, Result};
+
+/// The most `--smooth` steps accepted (each one pass over the faces).
+pub const MAX_STEPS: usize = 1024;
+
+/// How the probabilities are smoothed; the default does nothing.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Smoothing {
+    /// Steps (0: none).
+    pub steps: usize,
+    /// The crease scale S (`None`: neighbours weigh by area only).
+    pub crease: Option<f64>,
+}
+
+impl Smoothing {
+    /// Refuse a step count over [`MAX_STEPS`] or a crease scale that is not a positive number.
+    pub fn check(&self) -> Result<()> {
+        if self.steps > MAX_STEPS {
+            return Err(Error::invalid(format!(
+                "--smooth {} is over the most steps accepted, {MAX_STEPS}",
+                self.steps
+            )));
+        }
+        if let Some(s) = self.crease.filter(|s| !(s.is_finite() && *s > 0.0)) {
+            return Err(Error::invalid(format!(
+                "--smooth-crease {s} must be a positive number"
+            )));
+        }
+        Ok(())
+    }
+
+    /// `--smooth K` and `--smooth-crease S` of the command line over the model's defaults.
+    pub fn with_flags(self, steps: Option<usize>, crease: Option<f64>) -> Self {
+        Self {
+            steps: steps.unwrap_or(self.steps),
+            crease: crease.or(self.crease),
+        }
+    }
+}
+
+/// Smooth `probs` ([rows >= faces][classes], the rows of `bundle`) in place; padding rows are
+/// left as they are.
+pub fn smooth(probs: &mut [Vec<f32>], bundle: &Bundle, how: &Smoothing) {
+    if how.steps == 0 {
+        return;
+    }
+    let f = bundle.num_faces().min(probs.len());
+    let weights = neighbour_weights(bundle, f, how.crease);
+    let mut next = probs[..f].to_vec();
+    for _ in 0..how.steps {
+        for (i, out) in next.iter_mut().enumerate() {
+            let row = &weights[i];
+            if row.is_empty() {
+                continue;
+            }
+            for (c, o) in out.iter_mut().enumerate() {
+                let mean: f32 = row.iter().map(|&(j, w)| w * probs[j][c]).sum();
+                *o = 0.5 * probs[i][c] + 0.5 * mean;
+            }
+        }
+        for (p, n) in probs.iter_mut().zip(&next) {
+            p.copy_from_slice(n);
+        }
+    }
+}
+
+/// Per real face: its real neighbours and their weights, summing to 1 (empty: no neighbour
+/// of positive weight). The normal of a face is columns 9..12 of its feature row.
+fn neighbour_weights(bundle: &Bundle, faces: usize, crease: Option<f64>) -> Vec<Vec<(usize, f32)>> {
+    let d = bundle.feature_dim();
+    let normal = |i: usize| &bundle.features[i * d + 9..i * d + 12];
+    (0..faces)
+        .map(|i| {
+            let mut row: Vec<(usize, f32)> = bundle.neighbors[i * bundle.k..(i + 1) * bundle.k]
+                .iter()
+                .filter_map(|&j| usize::try_from(j).ok().filter(|&j| j < faces))
+                .map(|j| {
+                    // In f32: the precision the built-in models' defaults were chosen and scored in.
+                    let fold = crease.map_or(1.0, |s| {
+                        let cos: f32 = normal(i).iter().zip(normal(j)).map(|(a, b)| a * b).sum();
+                        (-(1.0 - cos) / s as f32).exp()
+                    });
+                    (j, bundle.area[j] * fold)
+                })
+                .filter(|&(_, w)| w > 0.0 && w.is_finite())
+                .collect();
+            let total: f32 = row.iter().map(|&(_, w)| w).sum();
+            if total > 0.0 {
+                row.iter_mut().for_each(|(_, w)| *w /= total);
+            } else {
+                row.clear();
+            }
+            row
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A strip of four faces in a row (0-1-2-3), equal areas; faces 0..2 flat, face 3 folded
+    /// by 90 degrees; feature rows hold only the normals.
+    fn strip() -> Bundle {
+        let mut b = crate::bundle::tests::strip_bundle();
+        let (n, k, d) = (4usize, 3usize, 12usize);
+        b.n = n;
+        b.k = k;
+        b.meta.num_faces = n;
+        b.meta.eigenvectors = 0;
+        b.features = vec![0.0; n * d];
+        for i in 0..n {
+            let normal = if i == 3 {
+                [1.0, 0.0, 0.0]
+            } else {
+                [0.0, 0.0, 1.0]
+            };
+            b.features[i * d + 9..i * d + 12].copy_from_slice(&normal);
+        }
+        b.neighbors = vec![-1; n * k];
+        for i in 0..n {
+            let mut s = 0;
+            for j in [i.wrapping_sub(1), i + 1] {
+                if j < n {
+                    b.neighbors[i * k + s] = j as i64;
+                    s += 1;
+                }
+            }
+        }
+        b.area = vec![1.0; n];
+        b
+    }
+
+    #[test]
+    fn no_steps_change_nothing() {
+        let b = strip();
+        let mut p = vec![
+            vec![1.0, 0.0],
+            vec![0.0, 1.0],
+            vec![1.0, 0.0],
+            vec![1.0, 0.0],
+        ];
+        let before = p.clone();
+        smooth(&mut p, &b, &Smoothing::default());
+        assert_eq!(p, before);
+    }
+
+    #[test]
+    fn one_step_moves_half_way_to_the_neighbours_mean() {
+        let b = strip();
+        let mut p = vec![
+            vec![1.0, 0.0],
+            vec![0.0, 1.0],
+            vec![1.0, 0.0],
+            vec![1.0, 0.0],
+        ];
+        let how = Smoothing {
+            steps: 1,
+            crease: None,
+        };
+        smooth(&mut p, &b, &how);
+        // face 1: half its own (0, 1), half the mean of faces 0 and 2, (1, 0)
+        assert_eq!(p[1], vec![0.5, 0.5]);
+        // face 0: half (1, 0), half face 1's (0, 1)
+        assert_eq!(p[0], vec![0.5, 0.5]);
+        // face 2: half (1, 0), half the mean of (0, 1) and (1, 0)
+        assert_eq!(p[2], vec![0.75, 0.25]);
+        for row in &p {
+            assert!((row.iter().sum::<f32>() - 1.0).abs() < 1e-6);
+        }
+    }
+
+    #[test]
+    fn a_lone_wrong_face_takes_its_neighbours_label() {
+        let b = strip();
+        let mut p = vec![
+            vec![0.9, 0.1],
+            vec![0.4, 0.6],
+            vec![0.9, 0.1],
+            vec![0.9, 0.1],
+        ];
+        smooth(
+            &mut p,
+            &b,
+            &Smoothing {
+                steps: 2,
+                crease: None,
+            },
+        );
+        assert!(p[1][0] > p[1][1], "{:?}", p[1]);
+    }
+
+    #[test]
+    fn a_crease_holds_labels_back() {
+        let b = strip();
+        let start = vec![
+            vec![1.0, 0.0],
+            vec![1.0, 0.0],
+            vec![1.0, 0.0],
+            vec![0.0, 1.0],
+        ];
+        let (mut flat, mut creased) = (start.clone(), start);
+        smooth(
+            &mut flat,
+            &b,
+            &Smoothing {
+                steps: 4,
+                crease: None,
+            },
+        );
+        let how = Smoothing {
+            steps: 4,
+            crease: Some(0.1),
+        };
+        smooth(&mut creased, &b, &how);
+        // Face 2 hardly hears face 3 across the 90-degree fold (face 3, whose one neighbour
+        // is face 2, is pulled either way: the weights of a face sum to 1).
+        assert!(flat[2][1] > 0.1, "{:?}", flat[2]);
+        assert!(creased[2][1] < 0.01, "{:?}", creased[2]);
+    }
+
+    #[test]
+    fn bad_settings_are_refused() {
+        let too_many = Smoothing {
+            steps: MAX_STEPS + 1,
+            crease: None,
+        };
+        assert!(too_many.check().is_err());
+        for s in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+            assert!(
+                Smoothing {
+                    steps: 1,
+                    crease: Some(s)
+                }
+                .check()
+                .is_err(),
+                "{s}"
+            );
+        }
+        assert!(Smoothing {
+            steps: 8,
+            crease: Some(0.1)
+        }
+        .check()
+        .is_ok());
+    }
+}
