@@ -10,7 +10,9 @@ set -euo pipefail
 set_name=$1 name=$2 description=$3 classes=$4 epochs=$5 command=$6 work=${7:-work}
 MET=${MET:-target/release/met}
 export CANDLE_NUM_THREADS=${CANDLE_NUM_THREADS:-1}
-run=$work/runs/$set_name data=$work/prep/$set_name
+# RUN=NAME and PREP=NAME take the run folder and prepared data from $WORK/runs/NAME and
+# $WORK/prep/NAME instead of SET's.
+run=$work/runs/${RUN:-$set_name} data=$work/prep/${PREP:-$set_name}
 # CHECKPOINT=last exports the run's last epoch (default: best/, the best validation epoch).
 model=$run
 [ -n "${CHECKPOINT:-}" ] && model=$run/$CHECKPOINT

@@ -186,16 +186,51 @@ target/release/examples/make_ensemble --out "$WORK/runs/human_fd_ens" \
 #   On the COSEG sets the two runs of each (with and without --stretch, above) gave no such
 #   gain on validation (aliens 97.66% against 97.66% and 97.16% alone; vases 95.61% against
 #   95.94% and 94.84%; chairs 99.14% against 99.11% and 99.07%), so those stay single models.
-# So the built-in model is that ensemble trained on every training person: epoch 45 of the
-# dropout 0.3 recipe and epoch 37 of the dropout 0.1 one. On the old validation split:
+# So the built-in model before was that ensemble trained on every training person: epoch 45
+# of the dropout 0.3 recipe and epoch 37 of the dropout 0.1 one. On the old validation split:
 # 93.14% (93.76% with --up auto --headings 4 --up-score shares), against 91.97% (92.50%) for
-# the dropout 0.3 model alone, the built-in before, whose test score was 70.36%.
-train human_seg "${base[@]}" --rotate up --stretch 0.15 --config '{"dropout": 0.3}' --epochs 100 --stop-at 50 --keep-epochs -j 1
-"$MET" train --data "$WORK/prep/human_seg" --out "$WORK/runs/human_seg_d1" "${base[@]}" --rotate up --stretch 0.15 --epochs 100 --stop-at 37 -j 1
-target/release/examples/make_ensemble --out "$WORK/runs/human_seg/ensemble" \
-  "$WORK/runs/human_seg/epochs/045" "$WORK/runs/human_seg_d1/last"
+# the dropout 0.3 model alone, the built-in before it, whose test score was 70.36%. Its test
+# score: 74.64% (75.81% with --smooth 8, SMOOTHING below):
+#   train human_seg "${base[@]}" --rotate up --stretch 0.15 --config '{"dropout": 0.3}' --epochs 100 --stop-at 50 --keep-epochs -j 1
+#   "$MET" train --data "$WORK/prep/human_seg" --out "$WORK/runs/human_seg_d1" "${base[@]}" --rotate up --stretch 0.15 --epochs 100 --stop-at 37 -j 1
+#   target/release/examples/make_ensemble --out "$WORK/runs/human_seg/ensemble" \
+#     "$WORK/runs/human_seg/epochs/045" "$WORK/runs/human_seg_d1/last"
+#
+# SEEDS: the dropout 0.3 recipe with --seed 1 (met at 22191d0, -j 1, alone, ~31 s an epoch) on
+# val_adobe: best 77.90% (epoch 29), mean of epochs 30-50 75.15%, against 82.72% / 80.17%
+# for seed 0: the seed moves a run by several points, more than most recipe changes above.
+# Its epoch 29 with seed 0's epoch 45: 81.69%, below the pair above. Not chosen:
+#   "$MET" train --data "$WORK/prep/human_fd" --val-split val_adobe "${base1[@]}" --rotate up -j 1 \
+#     --epochs 100 --stretch 0.15 --keep-epochs --config '{"dropout": 0.3}' --stop-at 50 \
+#     --out "$WORK/runs/human_fd_d3s1"        (base1: below)
+#
+# 32 EIGENVECTORS (met at 22191d0, -j 1, two runs side by side, ~37 s an epoch): the same set
+# prepared with --eigenvectors 32 (16 before; 8 scored lower, above), held-out people as above,
+# the dropout 0.3 recipe with seeds 0 and 1: best 82.80% (epoch 43) and 82.57% (38), mean of
+# epochs 30-50 79.77% and 79.50%: the two seeds' means 2 points above those of 16 eigenvectors
+# (80.17%, 75.15%), far less apart. The pair of their best epochs: 84.33% with the shipped
+# flags (85.45% with --smooth 8), against 84.02% (84.88%) for the pair above; fixed-epoch pairs
+# 43+43 83.93% (84.97%), 45+45 82.48% (82.50%), 48+48 82.53% (83.99%).
+"$MET" prep "$yup" -o "$WORK/prep/human_e32" --eigenvectors 32
+target/release/examples/split_family --data "$WORK/prep/human_e32" --out "$WORK/prep/human_e32_fd" \
+  --prefix adobe__ --name val_adobe
+base1=(--preset small --lr 5e-4 --batch-size 4 --micro-batch 2 --schedule cosine --seed 1)
+e32=(--rotate up --stretch 0.15 --config '{"dropout": 0.3}' --epochs 100 -j 1)
+e32fd=(--data "$WORK/prep/human_e32_fd" --val-split val_adobe "${e32[@]}" --keep-epochs --stop-at 50)
+"$MET" train "${e32fd[@]}" "${base[@]}" --out "$WORK/runs/human_e32_fd_s0"
+"$MET" train "${e32fd[@]}" "${base1[@]}" --out "$WORK/runs/human_e32_fd_s1"
+target/release/examples/make_ensemble --out "$WORK/runs/human_e32_fd_ens" \
+  "$WORK/runs/human_e32_fd_s0/epochs/043" "$WORK/runs/human_e32_fd_s1/epochs/038"
+# So the built-in model is that pair trained on every training person (met at 22191d0, -j 1,
+# side by side, ~33 s an epoch), each stopped at its seed's best epoch; on their old
+# validation splits (6% of the set, each seed its own) 92.19% and 91.49% alone:
+"$MET" train --data "$WORK/prep/human_e32" --out "$WORK/runs/human_seg_e32" "${base[@]}" "${e32[@]}" --stop-at 43
+"$MET" train --data "$WORK/prep/human_e32" --out "$WORK/runs/human_seg_e32_s1" "${base1[@]}" "${e32[@]}" --stop-at 38
+target/release/examples/make_ensemble --out "$WORK/runs/human_seg_e32/ensemble" \
+  "$WORK/runs/human_seg_e32/last" "$WORK/runs/human_seg_e32_s1/last"
 
-# SMOOTHING (met at the commit that added src/smooth.rs): the class probabilities smoothed over
+# SMOOTHING (met at 22191d0, chosen with the human pair of 16 eigenvectors, the built-in then;
+# the 32-eigenvector pair above gains as much, 84.33% -> 85.45%): the class probabilities smoothed over
 # each mesh before the labels are read off (`--smooth K`, `--smooth-crease S`), on validation
 # only, for K in 0 1 2 4 8 16 32 64 and S none, 1, 0.3, 0.1, 0.03
 # (results/smoothing_validation.txt has every figure):
@@ -220,7 +255,7 @@ SMOOTH=64 SMOOTH_CREASE=0.1 results/export.sh coseg_aliens aliens "COSEG tele-al
 # --headings): labels that do not depend on heading. On the old validation split, with the
 # epoch-78 model and --up auto: 94.25% against 94.21% with 1 heading and 94.24% with 8; on
 # val_adobe (above) 0.09 points lower than 1 heading.
-CHECKPOINT=ensemble UP=auto HEADINGS=4 UP_SCORE=shares SMOOTH=8 results/export.sh human_seg human "Human bodies (Maron et al. 2017): eight parts; the mean of two models" "head,hand,lower arm,upper arm,torso,upper leg,lower leg,foot" 45 "see results/run.sh (human_seg)" "$WORK"
-cp "$WORK/runs/human_seg_d1/metrics.jsonl" results/human_seg/metrics_dropout01.jsonl
+RUN=human_seg_e32 PREP=human_e32 CHECKPOINT=ensemble UP=auto HEADINGS=4 UP_SCORE=shares SMOOTH=8 results/export.sh human_seg human "Human bodies (Maron et al. 2017): eight parts; the mean of two models" "head,hand,lower arm,upper arm,torso,upper leg,lower leg,foot" 43 "see results/run.sh (human_seg)" "$WORK"
+cp "$WORK/runs/human_seg_e32_s1/metrics.jsonl" results/human_seg/metrics_seed1.jsonl
 # The f32 weights of the default model, which tests/builtin_models.rs holds the f16 ones to:
-rm -rf results/human_seg/best && cp -r "$WORK/runs/human_seg/ensemble" results/human_seg/best
+rm -rf results/human_seg/best && cp -r "$WORK/runs/human_seg_e32/ensemble" results/human_seg/best

@@ -49,10 +49,16 @@ fn ok(args: &[&str]) -> String {
     String::from_utf8(out.stdout).unwrap()
 }
 
+/// The fixture meshes of `set` prepared with the prep settings of its built-in model (the
+/// number of eigenvectors differs between models).
 fn prep(set: &str, dir: &Path) -> PathBuf {
     let src = root().join("fixtures/meshcnn").join(set);
     let out = dir.join(set);
-    ok(&["prep", src.to_str().unwrap(), "-o", out.to_str().unwrap()]);
+    let name = MODELS.iter().find(|m| m.1 == set).expect("a built-in set").0;
+    let info = met::builtin::find(name).unwrap().info().unwrap();
+    let e = info.prep.eigenvectors.to_string();
+    let (src, out_s) = (src.to_str().unwrap(), out.to_str().unwrap());
+    ok(&["prep", src, "-o", out_s, "--eigenvectors", &e]);
     out
 }
 
@@ -128,7 +134,7 @@ fn coseg_builtins_label_their_fixture_meshes() {
 /// Every built-in model (the f16 weights compiled into the binary) scores each fixture test
 /// mesh as the committed `results/<set>/eval.json` (the f32 run's `met eval` on the whole test
 /// split) says, within half a point: what the README's table claims is what the binary does.
-/// (The human model is below the paper on these SHREC meshes, 72-87%; this pins it.)
+/// (The human model is below the paper on these SHREC meshes, 76-88%; this pins it.)
 #[test]
 fn builtins_reproduce_the_committed_per_mesh_scores() {
     let tmp = tempfile::tempdir().unwrap();
@@ -149,8 +155,8 @@ fn builtins_reproduce_the_committed_per_mesh_scores() {
 }
 
 /// The human model labels meshes of its training distribution (two fixture training meshes)
-/// at 90% or more, as its validation accuracy (93%) says; the SHREC test meshes, other people
-/// in other poses, are its weakness (72-87% on the three fixtures, above).
+/// at 90% or more, as its validation accuracy (91-92%) says; the SHREC test meshes, other people
+/// in other poses, are its weakness (76-88% on the three fixtures, above).
 #[test]
 fn human_builtin_labels_its_training_fixture_meshes() {
     let tmp = tempfile::tempdir().unwrap();
