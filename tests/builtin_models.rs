@@ -54,7 +54,11 @@ fn ok(args: &[&str]) -> String {
 fn prep(set: &str, dir: &Path) -> PathBuf {
     let src = root().join("fixtures/meshcnn").join(set);
     let out = dir.join(set);
-    let name = MODELS.iter().find(|m| m.1 == set).expect("a built-in set").0;
+    let name = MODELS
+        .iter()
+        .find(|m| m.1 == set)
+        .expect("a built-in set")
+        .0;
     let info = met::builtin::find(name).unwrap().info().unwrap();
     let e = info.prep.eigenvectors.to_string();
     let (src, out_s) = (src.to_str().unwrap(), out.to_str().unwrap());
