@@ -101,6 +101,14 @@ train coseg_aliens "${base[@]}" --rotate up --stretch 0.15 --epochs 150
 #       --stretch 0.15 --epochs 150 --config '{"dropout": 0.3}' -j 1 &
 #   done; wait
 
+# 32 EIGENVECTORS on aliens (the human set's choice, below; met at c6789ba, -j 2, alone, ~8 s
+# an epoch), not chosen on validation: best 96.41% (epoch 110), 97.69% with --smooth 64
+# --smooth-crease 0.1, against 97.66% / 98.77% for the run above; below it at every fifth
+# epoch from 15 on:
+#   "$MET" prep "$DATA/coseg_aliens" -o "$WORK/prep/coseg_aliens_e32" --eigenvectors 32
+#   "$MET" train --data "$WORK/prep/coseg_aliens_e32" --out "$WORK/runs/coseg_aliens_e32" "${base[@]}" \
+#     --rotate up --stretch 0.15 --epochs 150 -j 2
+
 # UPRIGHT: the y-up copy, rotated about the up axis only, with per-axis random scaling
 # (--stretch 0.15), 100 epochs in one cosine schedule (met at 82fe05e, -j 1, beside two or
 # three other runs). It is used with `--up auto` (the six signed axes tried, the most
