@@ -101,7 +101,7 @@ train coseg_aliens "${base[@]}" --rotate up --stretch 0.15 --epochs 150
 #       --stretch 0.15 --epochs 150 --config '{"dropout": 0.3}' -j 1 &
 #   done; wait
 
-# 32 EIGENVECTORS on aliens (the human set's choice, below; met at c6789ba, -j 2, alone, ~8 s
+# 32 EIGENVECTORS on aliens (the human set's choice, below; met at edb5ed7, -j 2, alone, ~8 s
 # an epoch), not chosen on validation: best 96.41% (epoch 110), 97.69% with --smooth 64
 # --smooth-crease 0.1, against 97.66% / 98.77% for the run above; below it at every fifth
 # epoch from 15 on:
@@ -204,7 +204,9 @@ target/release/examples/make_ensemble --out "$WORK/runs/human_fd_ens" \
 #   target/release/examples/make_ensemble --out "$WORK/runs/human_seg/ensemble" \
 #     "$WORK/runs/human_seg/epochs/045" "$WORK/runs/human_seg_d1/last"
 #
-# SEEDS: the dropout 0.3 recipe with --seed 1 (met at 22191d0, -j 1, alone, ~31 s an epoch) on
+# (The runs of SEEDS and 32 EIGENVECTORS were trained by met at edb5ed7, whose training code
+# is that of 22191d0 and later: src/smooth.rs changed only eval and predict.)
+# SEEDS: the dropout 0.3 recipe with --seed 1 (met at edb5ed7, -j 1, alone, ~31 s an epoch) on
 # val_adobe: best 77.90% (epoch 29), mean of epochs 30-50 75.15%, against 82.72% / 80.17%
 # for seed 0: the seed moves a run by several points, more than most recipe changes above.
 # Its epoch 29 with seed 0's epoch 45: 81.69%, below the pair above. Not chosen:
@@ -212,7 +214,7 @@ target/release/examples/make_ensemble --out "$WORK/runs/human_fd_ens" \
 #     --epochs 100 --stretch 0.15 --keep-epochs --config '{"dropout": 0.3}' --stop-at 50 \
 #     --out "$WORK/runs/human_fd_d3s1"        (base1: below)
 #
-# 32 EIGENVECTORS (met at 22191d0, -j 1, two runs side by side, ~37 s an epoch): the same set
+# 32 EIGENVECTORS (met at edb5ed7, -j 1, two runs side by side, ~37 s an epoch): the same set
 # prepared with --eigenvectors 32 (16 before; 8 scored lower, above), held-out people as above,
 # the dropout 0.3 recipe with seeds 0 and 1: best 82.80% (epoch 43) and 82.57% (38), mean of
 # epochs 30-50 79.77% and 79.50%: the two seeds' means 2 points above those of 16 eigenvectors
@@ -229,7 +231,7 @@ e32fd=(--data "$WORK/prep/human_e32_fd" --val-split val_adobe "${e32[@]}" --keep
 "$MET" train "${e32fd[@]}" "${base1[@]}" --out "$WORK/runs/human_e32_fd_s1"
 target/release/examples/make_ensemble --out "$WORK/runs/human_e32_fd_ens" \
   "$WORK/runs/human_e32_fd_s0/epochs/043" "$WORK/runs/human_e32_fd_s1/epochs/038"
-# So the built-in model is that pair trained on every training person (met at 22191d0, -j 1,
+# So the built-in model is that pair trained on every training person (met at edb5ed7, -j 1,
 # side by side, ~33 s an epoch), each stopped at its seed's best epoch; on their old
 # validation splits (6% of the set, each seed its own) 92.19% and 91.49% alone:
 "$MET" train --data "$WORK/prep/human_e32" --out "$WORK/runs/human_seg_e32" "${base[@]}" "${e32[@]}" --stop-at 43
