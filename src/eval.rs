@@ -124,8 +124,7 @@ pub fn evaluate(args: &EvalArgs) -> Result<EvalReport> {
     let usage = crate::builtin::default_usage(&args.model);
     let headings_averaged = args.headings.unwrap_or(usage.headings);
     check_headings(headings_averaged)?;
-    let smooth = usage.smooth.with_flags(args.smooth, args.smooth_crease);
-    smooth.check()?;
+    let smooth = usage.smooth.with_flags(args.smooth, args.smooth_crease)?;
     let device = args.device.device()?;
     let workers = Workers::new(args.jobs, &device)?;
     let loaded = crate::builtin::load_model(&args.model, &device)?;
@@ -511,9 +510,7 @@ fn smoothed_logits(
         return Ok(logits);
     }
     let mut probs = candle_nn::ops::softmax_last_dim(&logits)?.to_vec3::<f32>()?;
-    for (p, b) in probs.iter_mut().zip(chunk) {
-        crate::smooth::smooth(p, b, how);
-    }
+    crate::smooth::smooth_each(&mut probs, chunk, how);
     let flat: Vec<f32> = probs.into_iter().flatten().flatten().collect();
     let smoothed = candle_core::Tensor::from_vec(flat, logits.shape(), logits.device())?;
     // A probability that underflowed to 0 would give an infinite loss.

@@ -155,8 +155,7 @@ impl Predictor {
         let usage = crate::builtin::default_usage(&args.model);
         let headings = args.headings.unwrap_or(usage.headings);
         crate::eval::check_headings(headings)?;
-        let smooth = usage.smooth.with_flags(args.smooth, args.smooth_crease);
-        smooth.check()?;
+        let smooth = usage.smooth.with_flags(args.smooth, args.smooth_crease)?;
         let loaded = crate::builtin::load_model(&args.model, &device)?;
         let up_score = args.up_score.unwrap_or(usage.up_score);
         let class_area = loaded.info.up_shares(up_score)?.map(<[f64]>::to_vec);
@@ -245,9 +244,7 @@ impl Predictor {
         let best = crate::orient::most_confident(&scores);
         Ok((probs.swap_remove(best), Some(Up::ALL[best])))
     }
-}
 
-impl Predictor {
     /// probabilities: [bundles][N][C] class probabilities: the mean over the headings and an
     /// ensemble's members (one forward pass each), smoothed over each mesh.
     fn probabilities(
@@ -259,9 +256,7 @@ impl Predictor {
         let logits =
             crate::eval::chunk_logits(members, bundles, attention, self.headings, &self.device)?;
         let mut probs = candle_nn::ops::softmax_last_dim(&logits)?.to_vec3::<f32>()?;
-        for (p, b) in probs.iter_mut().zip(bundles) {
-            crate::smooth::smooth(p, b, &self.smooth);
-        }
+        crate::smooth::smooth_each(&mut probs, bundles, &self.smooth);
         Ok(probs)
     }
 }

@@ -39,12 +39,22 @@ impl Smoothing {
         Ok(())
     }
 
-    /// `--smooth K` and `--smooth-crease S` of the command line over the model's defaults.
-    pub fn with_flags(self, steps: Option<usize>, crease: Option<f64>) -> Self {
-        Self {
+    /// `--smooth K` and `--smooth-crease S` of the command line over the model's defaults,
+    /// [`Smoothing::check`]ed.
+    pub fn with_flags(self, steps: Option<usize>, crease: Option<f64>) -> Result<Self> {
+        let how = Self {
             steps: steps.unwrap_or(self.steps),
             crease: crease.or(self.crease),
-        }
+        };
+        how.check()?;
+        Ok(how)
+    }
+}
+
+/// [`smooth`] each mesh of a batch: probs [B][rows][classes], one `bundles` entry per mesh.
+pub fn smooth_each(probs: &mut [Vec<Vec<f32>>], bundles: &[&Bundle], how: &Smoothing) {
+    for (p, b) in probs.iter_mut().zip(bundles) {
+        smooth(p, b, how);
     }
 }
 
@@ -141,15 +151,19 @@ mod tests {
         b
     }
 
+    /// Probabilities of the four faces of [`strip`], two classes.
+    fn rows(r: [[f32; 2]; 4]) -> Vec<Vec<f32>> {
+        r.iter().map(|row| row.to_vec()).collect()
+    }
+
+    fn steps(steps: usize, crease: Option<f64>) -> Smoothing {
+        Smoothing { steps, crease }
+    }
+
     #[test]
     fn no_steps_change_nothing() {
         let b = strip();
-        let mut p = vec![
-            vec![1.0, 0.0],
-            vec![0.0, 1.0],
-            vec![1.0, 0.0],
-            vec![1.0, 0.0],
-        ];
+        let mut p = rows([[1.0, 0.0], [0.0, 1.0], [1.0, 0.0], [1.0, 0.0]]);
         let before = p.clone();
         smooth(&mut p, &b, &Smoothing::default());
         assert_eq!(p, before);
@@ -158,16 +172,8 @@ mod tests {
     #[test]
     fn one_step_moves_half_way_to_the_neighbours_mean() {
         let b = strip();
-        let mut p = vec![
-            vec![1.0, 0.0],
-            vec![0.0, 1.0],
-            vec![1.0, 0.0],
-            vec![1.0, 0.0],
-        ];
-        let how = Smoothing {
-            steps: 1,
-            crease: None,
-        };
+        let mut p = rows([[1.0, 0.0], [0.0, 1.0], [1.0, 0.0], [1.0, 0.0]]);
+        let how = steps(1, None);
         smooth(&mut p, &b, &how);
         // face 1: half its own (0, 1), half the mean of faces 0 and 2, (1, 0)
         assert_eq!(p[1], vec![0.5, 0.5]);
@@ -183,45 +189,18 @@ mod tests {
     #[test]
     fn a_lone_wrong_face_takes_its_neighbours_label() {
         let b = strip();
-        let mut p = vec![
-            vec![0.9, 0.1],
-            vec![0.4, 0.6],
-            vec![0.9, 0.1],
-            vec![0.9, 0.1],
-        ];
-        smooth(
-            &mut p,
-            &b,
-            &Smoothing {
-                steps: 2,
-                crease: None,
-            },
-        );
+        let mut p = rows([[0.9, 0.1], [0.4, 0.6], [0.9, 0.1], [0.9, 0.1]]);
+        smooth(&mut p, &b, &steps(2, None));
         assert!(p[1][0] > p[1][1], "{:?}", p[1]);
     }
 
     #[test]
     fn a_crease_holds_labels_back() {
         let b = strip();
-        let start = vec![
-            vec![1.0, 0.0],
-            vec![1.0, 0.0],
-            vec![1.0, 0.0],
-            vec![0.0, 1.0],
-        ];
+        let start = rows([[1.0, 0.0], [1.0, 0.0], [1.0, 0.0], [0.0, 1.0]]);
         let (mut flat, mut creased) = (start.clone(), start);
-        smooth(
-            &mut flat,
-            &b,
-            &Smoothing {
-                steps: 4,
-                crease: None,
-            },
-        );
-        let how = Smoothing {
-            steps: 4,
-            crease: Some(0.1),
-        };
+        smooth(&mut flat, &b, &steps(4, None));
+        let how = steps(4, Some(0.1));
         smooth(&mut creased, &b, &how);
         // Face 2 hardly hears face 3 across the 90-degree fold (face 3, whose one neighbour
         // is face 2, is pulled either way: the weights of a face sum to 1).
@@ -231,27 +210,11 @@ mod tests {
 
     #[test]
     fn bad_settings_are_refused() {
-        let too_many = Smoothing {
-            steps: MAX_STEPS + 1,
-            crease: None,
-        };
+        let too_many = steps(MAX_STEPS + 1, None);
         assert!(too_many.check().is_err());
         for s in [0.0, -1.0, f64::NAN, f64::INFINITY] {
-            assert!(
-                Smoothing {
-                    steps: 1,
-                    crease: Some(s)
-                }
-                .check()
-                .is_err(),
-                "{s}"
-            );
+            assert!(steps(1, Some(s)).check().is_err(), "{s}");
         }
-        assert!(Smoothing {
-            steps: 8,
-            crease: Some(0.1)
-        }
-        .check()
-        .is_ok());
+        assert!(steps(8, Some(0.1)).check().is_ok());
     }
 }
