@@ -109,6 +109,35 @@ train coseg_aliens "${base[@]}" --rotate up --stretch 0.15 --epochs 150
 #   "$MET" train --data "$WORK/prep/coseg_aliens_e32" --out "$WORK/runs/coseg_aliens_e32" "${base[@]}" \
 #     --rotate up --stretch 0.15 --epochs 150 -j 2
 
+# SECOND SEEDS AND 32 EIGENVECTORS on vases and aliens (met at e716db0, -j 1, two or three
+# runs side by side, ~14-22 s an epoch). Each set's validation meshes fixed to those the
+# shipped run held out (seed 0; listed in its state.json), as a split of their own, so that a
+# seed-1 run holds out the same meshes and can join the shipped run in an ensemble:
+#   python3 - "$WORK/prep/$set" "$WORK/runs/$set/best/state.json" "$WORK/prep/${set}_fv" <<'EOF'
+#   import json, os, sys
+#   src, state, out = sys.argv[1:4]
+#   m = json.load(open(src + '/manifest.json'))
+#   val = [v.replace('.obj', '.safetensors') for v in json.load(open(state))['validation']]
+#   ab = lambda p: os.path.join(os.path.realpath(src), p)
+#   m['splits'] = {'train': [ab(p) for p in m['splits']['train'] if p not in val],
+#                  'val': [ab(p) for p in val], 'test': [ab(p) for p in m['splits']['test']]}
+#   os.makedirs(out, exist_ok=True); json.dump(m, open(out + '/manifest.json', 'w'))
+#   EOF
+#   fv=(--rotate up --stretch 0.15 --epochs 150 -j 1 --val-split val)      (base1: below)
+#   "$MET" train --data "$WORK/prep/coseg_vases_fv" "${base1[@]}" "${fv[@]}" --out "$WORK/runs/coseg_vases_s1"
+#   "$MET" train --data "$WORK/prep/coseg_aliens_fv" "${base1[@]}" "${fv[@]}" --out "$WORK/runs/coseg_aliens_s1"
+#   (vases with 32 eigenvectors: prep as for aliens above into coseg_vases_e32, its _fv split
+#   made the same way, then "${base[@]}" "${fv[@]}" --out "$WORK/runs/coseg_vases_e32")
+#   target/release/examples/make_ensemble --out "$WORK/runs/coseg_vases_pair" \
+#     "$WORK/runs/coseg_vases/best" "$WORK/runs/coseg_vases_s1/best"     (aliens likewise)
+# The rule, fixed before looking: a candidate replaces the shipped model if it beats it by 0.3
+# points on validation with the shipped flags. vases (95.94%, one heading, no smoothing):
+# seed 1 94.65% (epoch 60), the pair 95.73%, 32 eigenvectors 95.70% (epoch 35). Not chosen.
+# aliens (98.77% with --smooth 64 --smooth-crease 0.1; 97.66% without): seed 1 97.48% (epoch
+# 74; 96.67% without), the pair 98.63% (97.86%). Not chosen.
+# Four headings (`--headings 4`) instead of one: vases 95.84% (8: 95.82%), aliens 98.29%
+# against 98.77%; not chosen either.
+
 # UPRIGHT: the y-up copy, rotated about the up axis only, with per-axis random scaling
 # (--stretch 0.15), 100 epochs in one cosine schedule (met at 82fe05e, -j 1, beside two or
 # three other runs). It is used with `--up auto` (the six signed axes tried, the most
@@ -239,6 +268,18 @@ target/release/examples/make_ensemble --out "$WORK/runs/human_e32_fd_ens" \
 target/release/examples/make_ensemble --out "$WORK/runs/human_seg_e32/ensemble" \
   "$WORK/runs/human_seg_e32/last" "$WORK/runs/human_seg_e32_s1/last"
 
+# FOUR SEEDS (met at e716db0, -j 1, two runs side by side, ~33 s an epoch): seeds 2 and 3 of
+# the same recipe on val_adobe: best 82.21% (epoch 50) and 81.09% (47), mean of epochs 30-50
+# 79.46% and 76.13%. The rule, fixed before looking: four members replace the pair if they
+# beat it by 0.3 points with the shipped flags. The four best epochs: 85.45% (84.58% without
+# --smooth), against 85.45% (84.33%) for the pair. Not chosen:
+#   base2=("${base1[@]:0:10}" --seed 2); base3=("${base1[@]:0:10}" --seed 3)
+#   "$MET" train "${e32fd[@]}" "${base2[@]}" --out "$WORK/runs/human_e32_fd_s2"
+#   "$MET" train "${e32fd[@]}" "${base3[@]}" --out "$WORK/runs/human_e32_fd_s3"
+#   target/release/examples/make_ensemble --out "$WORK/runs/human_e32_fd_quad" \
+#     "$WORK/runs/human_e32_fd_s0/epochs/043" "$WORK/runs/human_e32_fd_s1/epochs/038" \
+#     "$WORK/runs/human_e32_fd_s2/epochs/050" "$WORK/runs/human_e32_fd_s3/epochs/047"
+#
 # SMOOTHING (met at 22191d0, chosen with the human pair of 16 eigenvectors, the built-in then;
 # the 32-eigenvector pair above gains as much, 84.33% -> 85.45%): the class probabilities smoothed over
 # each mesh before the labels are read off (`--smooth K`, `--smooth-crease S`), on validation
