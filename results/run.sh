@@ -135,6 +135,10 @@ train coseg_aliens "${base[@]}" --rotate up --stretch 0.15 --epochs 150
 # seed 1 94.65% (epoch 60), the pair 95.73%, 32 eigenvectors 95.70% (epoch 35). Not chosen.
 # aliens (98.77% with --smooth 64 --smooth-crease 0.1; 97.66% without): seed 1 97.48% (epoch
 # 74; 96.67% without), the pair 98.63% (97.86%). Not chosen.
+# LEARNING RATE on vases (same runs, seed 0, --epochs 120): --lr 1e-3 best 95.06% (epoch 56;
+# stopped at 85), --lr 2.5e-4 best 94.86% (epoch 24; stopped at 100, 93.6% from epoch 60 on),
+# against 95.94% for 5e-4. Not chosen:
+#   "$MET" train --data "$WORK/prep/coseg_vases_fv" "${base[@]/5e-4/1e-3}" "${fv[@]/150/120}" --out "$WORK/runs/coseg_vases_lr1e-3"
 # Four headings (`--headings 4`) instead of one: vases 95.84% (8: 95.82%), aliens 98.29%
 # against 98.77%; not chosen either.
 
