@@ -247,8 +247,8 @@ pub fn run(args: &ModelsArgs) -> Result<()> {
     print(&out)
 }
 
-/// `met models`' line of a card's non-default `--up`, `--headings`, `--up-score` and `--smooth`
-/// flags ("" for none).
+/// `met models`' line of a card's non-default `--up`, `--headings`, `--up-score`, `--smooth`
+/// and `--smooth-crease` flags ("" for none).
 fn usage_line(c: &Card) -> String {
     let mut flags = Vec::new();
     if let Some(u) = &c.up {
