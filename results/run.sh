@@ -93,7 +93,7 @@ train coseg_aliens "${base[@]}" --rotate up --stretch 0.15 --epochs 150
 # 97.66%, vases 95.36% (92) against 95.94%. Ensembles of each with the run above
 # (examples/make_ensemble): aliens 97.77%, vases 95.81%; the aliens pair's 0.11 points (on
 # 10 meshes) did not make it the built-in, whose weights would take the repository's past
-# the 40 MB budget (results/human_seg/best holds the human pair in f32 for the f16 test).
+# the 40 MB budget (results/human_seg/best held the human pair in f32 for the f16 test then).
 # Chairs the same (80 epochs, -j 2, alone, ~11 s an epoch): 98.87% (epoch 65) against 99.11%;
 # with the run above, 99.02%.
 #   for set in coseg_chairs coseg_vases coseg_aliens; do
@@ -139,6 +139,11 @@ train coseg_aliens "${base[@]}" --rotate up --stretch 0.15 --epochs 150
 # stopped at 85), --lr 2.5e-4 best 94.86% (epoch 24; stopped at 100, 93.6% from epoch 60 on),
 # against 95.94% for 5e-4. Not chosen:
 #   "$MET" train --data "$WORK/prep/coseg_vases_fv" "${base[@]/5e-4/1e-3}" "${fv[@]/150/120}" --out "$WORK/runs/coseg_vases_lr1e-3"
+# The wider model of the human set below (d_t 192, d_p 384; met at e716db0, -j 1, ~27 s an
+# epoch beside the human runs) on vases, seed 0: best 95.69% (epoch 97 of 150; mean of epochs
+# 100-150 95.23% against 95.19% for the shipped run). Not chosen:
+#   "$MET" train --data "$WORK/prep/coseg_vases_fv" "${base[@]}" "${fv[@]}" \
+#     --config '{"d_t": 192, "d_p": 384}' --out "$WORK/runs/coseg_vases_wide"
 # Four headings (`--headings 4`) instead of one: vases 95.84% (8: 95.82%), aliens 98.29%
 # against 98.77%; not chosen either.
 
@@ -284,6 +289,30 @@ target/release/examples/make_ensemble --out "$WORK/runs/human_seg_e32/ensemble" 
 #     "$WORK/runs/human_e32_fd_s0/epochs/043" "$WORK/runs/human_e32_fd_s1/epochs/038" \
 #     "$WORK/runs/human_e32_fd_s2/epochs/050" "$WORK/runs/human_e32_fd_s3/epochs/047"
 #
+# A WIDER MEMBER (met at e716db0, -j 1, two runs side by side, ~55 s an epoch): the same recipe
+# with d_t 192 and d_p 384 (4.74 M parameters, 2.2x the small preset's), and with 6 layers
+# (3.43 M), seed 0, on val_adobe. Wider: best 84.53% (epoch 49), mean of epochs 30-49 82.5%,
+# against 82.80% and 79.77% for the small preset; 6 layers: mean of epochs 20-31 76.9% against
+# 80.3% for the wider run, stopped at epoch 31. The rule, fixed before looking: a candidate
+# replaces the shipped pair if it beats it by 0.3 points with the shipped flags (85.45%); the
+# best epoch of the wider run alone 85.95%, with the pair's seed-0 member 86.37%, with both
+# members of the pair **86.59%**, so the built-in human is those three:
+wide=(--config '{"dropout": 0.3, "d_t": 192, "d_p": 384}')
+e32w=(--rotate up --stretch 0.15 --epochs 100 -j 1)
+"$MET" train --data "$WORK/prep/human_e32_fd" --val-split val_adobe "${e32w[@]}" "${base[@]}" \
+  "${wide[@]}" --keep-epochs --stop-at 50 --out "$WORK/runs/human_e32_fd_wide"
+#   "$MET" train ... "${base[@]}" --config '{"dropout": 0.3, "layers": 6}' (the deeper run)
+target/release/examples/make_ensemble --out "$WORK/runs/human_e32_fd_wide3" \
+  "$WORK/runs/human_e32_fd_wide/epochs/049" "$WORK/runs/human_e32_fd_s0/epochs/043" \
+  "$WORK/runs/human_e32_fd_s1/epochs/038"
+# trained on every training person (met at e716db0, -j 1, beside the vases run below):
+"$MET" train --data "$WORK/prep/human_e32" --out "$WORK/runs/human_seg_wide" "${base[@]}" \
+  "${e32w[@]}" "${wide[@]}" --stop-at 49
+mkdir -p "$WORK/runs/human_seg_w3"
+cp "$WORK/runs/human_seg_wide/metrics.jsonl" "$WORK/runs/human_seg_w3/metrics.jsonl"
+target/release/examples/make_ensemble --out "$WORK/runs/human_seg_w3/ensemble" \
+  "$WORK/runs/human_seg_wide/last" "$WORK/runs/human_seg_e32/last" "$WORK/runs/human_seg_e32_s1/last"
+#
 # SMOOTHING (met at 22191d0, chosen with the human pair of 16 eigenvectors, the built-in then;
 # the 32-eigenvector pair above gains as much, 84.33% -> 85.45%): the class probabilities smoothed over
 # each mesh before the labels are read off (`--smooth K`, `--smooth-crease S`), on validation
@@ -310,7 +339,12 @@ SMOOTH=64 SMOOTH_CREASE=0.1 results/export.sh coseg_aliens aliens "COSEG tele-al
 # --headings): labels that do not depend on heading. On the old validation split, with the
 # epoch-78 model and --up auto: 94.25% against 94.21% with 1 heading and 94.24% with 8; on
 # val_adobe (above) 0.09 points lower than 1 heading.
-RUN=human_seg_e32 PREP=human_e32 CHECKPOINT=ensemble UP=auto HEADINGS=4 UP_SCORE=shares SMOOTH=8 results/export.sh human_seg human "Human bodies (Maron et al. 2017): eight parts; the mean of two models" "head,hand,lower arm,upper arm,torso,upper leg,lower leg,foot" 43 "see results/run.sh (human_seg)" "$WORK"
-cp "$WORK/runs/human_seg_e32_s1/metrics.jsonl" results/human_seg/metrics_seed1.jsonl
-# The f32 weights of the default model, which tests/builtin_models.rs holds the f16 ones to:
-rm -rf results/human_seg/best && cp -r "$WORK/runs/human_seg_e32/ensemble" results/human_seg/best
+RUN=human_seg_w3 PREP=human_e32 CHECKPOINT=ensemble UP=auto HEADINGS=4 UP_SCORE=shares SMOOTH=8 \
+  PRESET="small (one member d_t 192, d_p 384)" results/export.sh human_seg human \
+  "Human bodies (Maron et al. 2017): eight parts; the mean of three models" \
+  "head,hand,lower arm,upper arm,torso,upper leg,lower leg,foot" 49 "see results/run.sh (human_seg)" "$WORK"
+cp "$WORK/runs/human_seg_e32/metrics.jsonl" results/human_seg/metrics_member1.jsonl
+cp "$WORK/runs/human_seg_e32_s1/metrics.jsonl" results/human_seg/metrics_member2.jsonl
+# The f32 weights of member 1, which tests/builtin_models.rs holds its f16 copy to (the 40 MB
+# budget has room for one small member in f32, not the ensemble's three):
+rm -rf results/human_seg/f32_member1 && cp -r "$WORK/runs/human_seg_e32/last" results/human_seg/f32_member1

@@ -497,18 +497,46 @@ fn unknown_model_name_lists_the_builtins() {
     assert!(!out.exists());
 }
 
-/// The f32 weights of the default model (an ensemble of two) are kept in
-/// results/human_seg/best (the other three were compared at export; see
-/// `met_models_lists_the_four`).
+/// Bytes of the `.safetensors` files under `dir`, recursively.
+fn weight_bytes(dir: &Path) -> u64 {
+    let mut total = 0;
+    for entry in std::fs::read_dir(dir).unwrap() {
+        let path = entry.unwrap().path();
+        if path.is_dir() {
+            total += weight_bytes(&path);
+        } else if path.extension().is_some_and(|e| e == "safetensors") {
+            total += std::fs::metadata(&path).unwrap().len();
+        }
+    }
+    total
+}
+
+/// The repository's model weights (the f16 built-ins and the f32 copy the test below holds
+/// them to) stay under 40 MB in all.
+#[test]
+fn model_weights_fit_the_40_mb_budget() {
+    let bytes = weight_bytes(&root().join("models")) + weight_bytes(&root().join("results"));
+    assert!(bytes < 40_000_000, "{bytes} bytes of model weights");
+}
+
+/// The default model is an ensemble of three; the 40 MB budget for model weights holds one
+/// member in f32 beside the f16 built-ins: member 1 (a small-preset model), in
+/// results/human_seg/f32_member1. The whole ensemble, and the other three models, were
+/// compared with f32 on their test splits at export (see `met_models_lists_the_four`).
 #[test]
 fn f16_human_labels_equal_f32_labels() {
-    let f32_dir = root().join("results/human_seg/best");
+    let f32_dir = root().join("results/human_seg/f32_member1");
     let tmp = tempfile::tempdir().unwrap();
     let data = prep("human_seg", tmp.path());
     let device = candle_core::Device::Cpu;
     let a = met::ensemble::load(&f32_dir, &device).unwrap();
-    let b = met::builtin::find("human").unwrap().load(&device).unwrap();
-    assert_eq!((a.members.len(), b.members.len()), (2, 2));
+    let mut human = met::builtin::find("human").unwrap().load(&device).unwrap();
+    assert_eq!((a.members.len(), human.members.len()), (1, 3));
+    let b = met::checkpoint::LoadedModel {
+        info: a.info.clone(),
+        members: vec![human.members.swap_remove(1)],
+        origin: "member 1 of the built-in human".into(),
+    };
     let prepared = met::data::PreparedData::open(&data).unwrap();
     let mut samples = prepared.load_split("test").unwrap();
     samples.extend(prepared.load_split("train").unwrap());
