@@ -296,7 +296,8 @@ target/release/examples/make_ensemble --out "$WORK/runs/human_seg_e32/ensemble" 
 # 80.3% for the wider run, stopped at epoch 31. The rule, fixed before looking: a candidate
 # replaces the shipped pair if it beats it by 0.3 points with the shipped flags (85.45%); the
 # best epoch of the wider run alone 85.95%, with the pair's seed-0 member 86.37%, with both
-# members of the pair **86.59%**, so the built-in human is those three:
+# members of the pair **86.59%** (86.49% with --turn axes; with seed 2 or seed 3 in place of
+# seed 1: 86.02%, 86.04%), so the built-in human is those three:
 wide=(--config '{"dropout": 0.3, "d_t": 192, "d_p": 384}')
 e32w=(--rotate up --stretch 0.15 --epochs 100 -j 1)
 "$MET" train --data "$WORK/prep/human_e32_fd" --val-split val_adobe "${e32w[@]}" "${base[@]}" \
