@@ -314,6 +314,25 @@ cp "$WORK/runs/human_seg_wide/metrics.jsonl" "$WORK/runs/human_seg_w3/metrics.js
 target/release/examples/make_ensemble --out "$WORK/runs/human_seg_w3/ensemble" \
   "$WORK/runs/human_seg_wide/last" "$WORK/runs/human_seg_e32/last" "$WORK/runs/human_seg_e32_s1/last"
 #
+# A LONGER WIDER MEMBER (met at 84df38c on an AMD EPYC without AVX-512, -j 1, the two side by
+# side, ~80-105 s an epoch), not chosen: the wider run again, on val_adobe and on every training
+# person, past epoch 49 of its 100 (stopped at 63 and 62). Its rounding differs from the shipped
+# run's, so this is a replica, not a continuation: its epoch 49 scored 84.50% on val_adobe as
+# trained (84.53% before) but 82.53% with the shipped flags (3 of 41 not stood +y), against 85.95%
+# for the shipped member's counterpart. Epochs 50-63: mean 84.01% as trained (37-49: 83.47%),
+# 83.01% with the shipped flags, best 84.92% (epoch 57). The rule written first (a later epoch
+# if the 50-63 mean beats 37-49 by 0.3 and its best beats this run's epoch 49 by 0.3) passed, but
+# it measured against this replica's epoch 49, not the shipped member: the best later epoch is
+# 1.03 points below the shipped member's counterpart, and the three-member ensemble could not be
+# re-scored (the small members' val_adobe runs were not at hand), so member 0 stays. Every
+# figure: results/human_seg/wide_longer_validation.txt.
+#   "$MET" train --data "$WORK/prep/human_e32_fd" --val-split val_adobe "${e32w[@]}" "${base[@]}" \
+#     "${wide[@]}" --keep-epochs --stop-at 75 --out "$WORK/runs/human_e32_fd_wide_long"   (stopped at 63)
+#   "$MET" train --data "$WORK/prep/human_e32" "${e32w[@]}" "${base[@]}" "${wide[@]}" \
+#     --keep-epochs --stop-at 75 --out "$WORK/runs/human_seg_wide_long"                    (stopped at 62)
+#   for e in $(seq 49 63); do "$MET" eval --data "$WORK/prep/human_e32_fd" --split val_adobe \
+#     --model "$WORK/runs/human_e32_fd_wide_long/epochs/0$e" --up auto --headings 4 --up-score shares --smooth 8; done
+#
 # SMOOTHING (met at 22191d0, chosen with the human pair of 16 eigenvectors, the built-in then;
 # the 32-eigenvector pair above gains as much, 84.33% -> 85.45%): the class probabilities smoothed over
 # each mesh before the labels are read off (`--smooth K`, `--smooth-crease S`), on validation
