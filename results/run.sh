@@ -309,9 +309,7 @@ target/release/examples/make_ensemble --out "$WORK/runs/human_e32_fd_wide3" \
 # trained on every training person (met at e716db0, -j 1, beside the vases run below):
 "$MET" train --data "$WORK/prep/human_e32" --out "$WORK/runs/human_seg_wide" "${base[@]}" \
   "${e32w[@]}" "${wide[@]}" --stop-at 49
-mkdir -p "$WORK/runs/human_seg_w3"
-cp "$WORK/runs/human_seg_wide/metrics.jsonl" "$WORK/runs/human_seg_w3/metrics.jsonl"
-target/release/examples/make_ensemble --out "$WORK/runs/human_seg_w3/ensemble" \
+target/release/examples/make_ensemble --out "$WORK/runs/human_seg_wide/ensemble" \
   "$WORK/runs/human_seg_wide/last" "$WORK/runs/human_seg_e32/last" "$WORK/runs/human_seg_e32_s1/last"
 #
 # A LONGER WIDER MEMBER (met at 84df38c on an AMD EPYC without AVX-512, -j 1, the two side by
@@ -359,7 +357,7 @@ SMOOTH=64 SMOOTH_CREASE=0.1 results/export.sh coseg_aliens aliens "COSEG tele-al
 # --headings): labels that do not depend on heading. On the old validation split, with the
 # epoch-78 model and --up auto: 94.25% against 94.21% with 1 heading and 94.24% with 8; on
 # val_adobe (above) 0.09 points lower than 1 heading.
-RUN=human_seg_w3 PREP=human_e32 CHECKPOINT=ensemble UP=auto HEADINGS=4 UP_SCORE=shares SMOOTH=8 \
+RUN=human_seg_wide PREP=human_e32 CHECKPOINT=ensemble UP=auto HEADINGS=4 UP_SCORE=shares SMOOTH=8 \
   PRESET="small (one member d_t 192, d_p 384)" results/export.sh human_seg human \
   "Human bodies (Maron et al. 2017): eight parts; the mean of three models" \
   "head,hand,lower arm,upper arm,torso,upper leg,lower leg,foot" 49 "see results/run.sh (human_seg)" "$WORK"
