@@ -8,7 +8,7 @@ use crate::device::DeviceArg;
 use crate::error::{Error, Result};
 use crate::metrics::{self, MeshPrediction, Metrics, Summary};
 use crate::model::{Attention, Batch, MeT};
-use crate::orient::{Up, UpAxis, UpScore};
+use crate::orient::{Candidate, Up, UpAxis, UpScore};
 use crate::parallel::Workers;
 use crate::smooth::Smoothing;
 use candle_core::Device;
@@ -39,11 +39,13 @@ pub struct EvalArgs {
     /// Turn every mesh at random before scoring, seeded by --turn-seed: by an angle about its
     /// up axis (`--turn` alone; y, or the --up axis, or with --up auto the up axis of each
     /// orientation tried), the check that a model does not depend on the heading of a mesh;
-    /// or to a random signed axis as up and then a heading (axes), the check of `--up auto`.
+    /// or to a random signed axis as up and then a heading (axes), the check of `--up axes`;
+    /// or by a uniform random rotation and then a heading (any), the check of `--up auto`.
     #[arg(long, value_enum, num_args = 0..=1, default_missing_value = "up")]
     pub turn: Option<Turn>,
-    /// The up axis of the meshes as prepared: y, z, or auto (score each mesh as labelled with
-    /// the most confident of the six signed axes as up, as `met predict --up auto` does).
+    /// The up axis of the meshes as prepared: y, z, axes (score each mesh as labelled with
+    /// the most confident of the six signed axes as up) or auto (the same over the axes and the
+    /// mesh's principal axes), as `met predict --up` does.
     /// [default: the built-in model's (auto for human), else y]
     #[arg(long, value_enum)]
     pub up: Option<UpAxis>,
@@ -83,6 +85,9 @@ pub enum Turn {
     Up,
     /// A uniform signed coordinate axis to up (y), then a uniform angle about y.
     Axes,
+    /// A uniform rotation (any direction up, not only an axis), then a uniform angle about y:
+    /// the check of `--up auto` on meshes stood on no axis.
+    Any,
 }
 
 /// Scores of one mesh.
@@ -93,9 +98,10 @@ pub struct MeshReport {
     pub face_accuracy: Option<f64>,
     pub loss: Option<f64>,
     pub soft_edge_accuracy: Option<f64>,
-    /// The axis `--up auto` took as up ("+y", "-z", ...).
+    /// The way up `--up auto` or `axes` took: a signed axis ("+y", "-z", ...) or, for a
+    /// principal axis, a unit vector of the mesh's frame ("[0.707, 0.707, 0.000]").
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub up: Option<&'static str>,
+    pub up: Option<String>,
 }
 
 /// Everything `met eval` prints on stdout.
@@ -143,9 +149,16 @@ pub fn evaluate(args: &EvalArgs) -> Result<EvalReport> {
         use rand::{Rng, SeedableRng};
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(args.turn_seed);
         for s in &mut samples {
-            if turn == Turn::Axes {
-                let up = Up::ALL[rng.random_range(0..Up::ALL.len())];
-                crate::augment::rotate(&mut s.bundle, &up.to_y_up());
+            match turn {
+                Turn::Up => {}
+                Turn::Axes => {
+                    let up = Up::ALL[rng.random_range(0..Up::ALL.len())];
+                    crate::augment::rotate(&mut s.bundle, &up.to_y_up());
+                }
+                Turn::Any => {
+                    let r = crate::augment::random_rotation(&mut rng);
+                    crate::augment::rotate(&mut s.bundle, &r);
+                }
             }
             headings.push(rng.random_range(0.0..std::f64::consts::TAU));
         }
@@ -156,7 +169,7 @@ pub fn evaluate(args: &EvalArgs) -> Result<EvalReport> {
             crate::augment::rotate(&mut s.bundle, &up.to_y_up());
         }
     }
-    if up != UpAxis::Auto {
+    if up.fixed().is_some() {
         for (s, &angle) in samples.iter_mut().zip(&headings) {
             crate::augment::turn_about_up(&mut s.bundle, angle);
         }
@@ -170,8 +183,9 @@ pub fn evaluate(args: &EvalArgs) -> Result<EvalReport> {
         headings: headings_averaged,
         smooth,
     };
-    let (scores, found) = if up == UpAxis::Auto {
+    let (scores, found) = if up.fixed().is_none() {
         let auto = AutoUp {
+            up,
             headings: &headings,
             class_area: info.up_shares(args.up_score.unwrap_or(usage.up_score))?,
         };
@@ -220,7 +234,7 @@ pub fn evaluate(args: &EvalArgs) -> Result<EvalReport> {
             face_accuracy: (one.faces > 0).then_some(one.face_accuracy),
             loss: out.loss,
             soft_edge_accuracy: soft_acc,
-            up: found.get(out.index).map(|u| u.name()),
+            up: found.get(out.index).map(Candidate::name),
         });
     }
     Ok(EvalReport {
@@ -551,15 +565,17 @@ fn score_chunk(
 
 /// What `--up auto` needs besides the model and meshes.
 pub struct AutoUp<'a> {
+    /// Auto or axes: which ways up are tried ([`UpAxis::candidates`]).
+    pub up: UpAxis,
     /// Empty, or one angle per mesh: each candidate is turned by it about its up axis after.
     pub headings: &'a [f64],
     /// The model's [`crate::checkpoint::ModelInfo::class_area`] ([`crate::orient::up_score`]).
     pub class_area: Option<&'a [f64]>,
 }
 
-/// [`score`] with `--up auto`: every mesh scored with each of the six signed axes turned to
-/// up, keeping per mesh the best by [`crate::orient::up_score`]; returns the scores and the
-/// axis kept per mesh.
+/// [`score`] with `--up auto` or `--up axes`: every mesh scored with each of its candidate
+/// ways up ([`UpAxis::candidates`]) turned to +y, keeping per mesh the best by
+/// [`crate::orient::up_score`]; returns the scores and the way up kept per mesh.
 pub fn score_auto_up(
     members: &[MeT],
     bundles: &[&Bundle],
@@ -567,22 +583,29 @@ pub fn score_auto_up(
     how: &Scoring,
     device: &Device,
     workers: &Workers,
-) -> Result<(Scores, Vec<Up>)> {
-    let mut tries = Vec::with_capacity(Up::ALL.len());
-    for up in Up::ALL {
-        let turned: Vec<Bundle> = bundles
+) -> Result<(Scores, Vec<Candidate>)> {
+    // Round k scores the k-th candidate of every mesh that has one (the six axes come first
+    // for all), so that only one turned copy of each mesh is held at a time.
+    let tried: Vec<Vec<Candidate>> = bundles.iter().map(|b| auto.up.candidates(b)).collect();
+    let mut results: Vec<Vec<Scored>> = tried.iter().map(|c| Vec::with_capacity(c.len())).collect();
+    let rounds = tried.iter().map(Vec::len).max().unwrap_or(0);
+    for k in 0..rounds {
+        let meshes: Vec<usize> = (0..bundles.len()).filter(|&i| k < tried[i].len()).collect();
+        let turned: Vec<Bundle> = meshes
             .iter()
-            .enumerate()
-            .map(|(i, b)| {
-                let mut b = crate::augment::turned(b, &up.to_y_up());
+            .map(|&i| {
+                let mut t = crate::augment::turned(bundles[i], &tried[i][k].to_y_up);
                 if let Some(&angle) = auto.headings.get(i) {
-                    crate::augment::turn_about_up(&mut b, angle);
+                    crate::augment::turn_about_up(&mut t, angle);
                 }
-                b
+                t
             })
             .collect();
         let refs: Vec<&Bundle> = turned.iter().collect();
-        tries.push(score_with(members, &refs, how, device, workers)?.per_mesh);
+        let round = score_with(members, &refs, how, device, workers)?.per_mesh;
+        for out in round {
+            results[meshes[out.index]].push(out);
+        }
     }
     let mut scores = Scores {
         per_mesh: Vec::with_capacity(bundles.len()),
@@ -592,23 +615,16 @@ pub fn score_auto_up(
     let (mut loss_sum, mut loss_n, mut found) = (0.0, 0usize, Vec::new());
     for (i, b) in bundles.iter().enumerate() {
         let f = b.num_faces();
-        let rated: Vec<f64> = tries
+        let rated: Vec<f64> = results[i]
             .iter()
             .map(|t| {
-                let p = &t[i].predicted[..f];
-                crate::orient::up_score(t[i].confidence, p, &b.area[..f], auto.class_area)
+                let p = &t.predicted[..f];
+                crate::orient::up_score(t.confidence, p, &b.area[..f], auto.class_area)
             })
             .collect();
         let k = crate::orient::most_confident(&rated);
-        let out = std::mem::replace(
-            &mut tries[k][i],
-            Scored {
-                index: i,
-                predicted: Vec::new(),
-                loss: None,
-                confidence: 0.0,
-            },
-        );
+        let mut out = results[i].swap_remove(k);
+        out.index = i;
         scores.metrics.add(&MeshPrediction {
             labels: &b.labels[..f],
             predicted: &out.predicted[..f],
@@ -618,7 +634,7 @@ pub fn score_auto_up(
             loss_sum += l;
             loss_n += 1;
         }
-        found.push(Up::ALL[k]);
+        found.push(tried[i][k]);
         scores.per_mesh.push(out);
     }
     scores.loss = (loss_n > 0).then(|| loss_sum / loss_n as f64);

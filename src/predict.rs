@@ -15,8 +15,8 @@ use crate::device::DeviceArg;
 use crate::error::{Error, Result};
 use crate::mesh::InputMesh;
 use crate::model::Attention;
-use crate::orient::Up;
 pub use crate::orient::UpAxis;
+use crate::orient::{Candidate, Up};
 use crate::output::{self, txt::TextFormat, ColorMode, Labelled, LegendEntry};
 use crate::smooth::Smoothing;
 use std::collections::BTreeMap;
@@ -34,9 +34,11 @@ pub struct PredictArgs {
     #[arg(long, default_value = crate::builtin::DEFAULT_MODEL)]
     pub model: String,
     /// The up axis of the mesh file: z turns a Z-up file (most STL/CAD exports) to the y-up
-    /// frame the built-in models were trained in before labelling it; auto labels the mesh
-    /// with each of the six signed axes as up and keeps the one the model is most sure of
-    /// (six forward passes; labels.json names the axis it chose).
+    /// frame the built-in models were trained in before labelling it; axes labels the mesh
+    /// with each of the six signed axes as up and keeps the one the model is most sure of (six
+    /// forward passes; labels.json names the axis it chose); auto also tries both ends of each
+    /// principal axis of the surface that is not along a file axis (a tilted mesh: up to six
+    /// passes more).
     /// [default: the built-in model's (auto for human), else y]
     #[arg(long, value_enum)]
     pub up: Option<UpAxis>,
@@ -111,6 +113,17 @@ pub fn turn_to_y_up(mesh: &InputMesh, up: Up) -> InputMesh {
     out
 }
 
+/// `mesh` turned so that the candidate's up direction is y.
+pub fn turn_to(mesh: &InputMesh, way: &Candidate) -> InputMesh {
+    let mut out = mesh.clone();
+    if way.axis != Some(Up::PosY) {
+        for v in &mut out.vertices {
+            *v = way.apply(*v);
+        }
+    }
+    out
+}
+
 fn mesh_name(path: &Path) -> String {
     path.file_name()
         .map(|s| s.to_string_lossy().into_owned())
@@ -129,7 +142,8 @@ pub struct Labels {
     /// probabilities: [input faces][classes], when asked for.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub probabilities: Option<Vec<Vec<f32>>>,
-    /// The file's axis that `--up auto` found pointing up ("+y", "-z", ...).
+    /// The file's direction that `--up auto` found pointing up: a signed axis ("+y", "-z",
+    /// ...) or a principal axis of the surface as a unit vector ("[0.707, 0.707, 0.000]").
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub up: Option<String>,
 }
@@ -202,33 +216,34 @@ impl Predictor {
         let bundle = &prepared.bundle;
         info.check_fits(bundle, path)?;
         let attention = self.attention.unwrap_or(info.attention);
-        let (probs, found) = match self.up {
-            UpAxis::Auto => self.most_confident_up(bundle, attention)?,
-            _ => (self.probabilities(&[bundle], attention)?.remove(0), None),
+        let (probs, found) = match self.up.fixed() {
+            None => self.most_confident_up(bundle, attention)?,
+            Some(_) => (self.probabilities(&[bundle], attention)?.remove(0), None),
         };
         let labels = input_labels(&probs, &prepared, path, self.probabilities)?;
         Ok((
             Labels {
                 legend: output::legend(&info.classes),
                 classes: info.classes.clone(),
-                up: found.map(|u| u.name().to_string()),
+                up: found.map(|c| c.name()),
                 ..labels
             },
             prepared.input,
         ))
     }
 
-    /// `--up auto`: the probabilities ([N][C]) of `bundle` turned to each candidate up axis,
-    /// in one batch per heading, and the axis whose labelling rates best
-    /// ([`crate::orient::up_score`]).
+    /// `--up auto` or `axes`: the probabilities ([N][C]) of `bundle` turned to each candidate
+    /// way up ([`UpAxis::candidates`]), in one batch per heading, and the way whose labelling
+    /// rates best ([`crate::orient::up_score`]).
     fn most_confident_up(
         &self,
         bundle: &Bundle,
         attention: Attention,
-    ) -> Result<(Vec<Vec<f32>>, Option<Up>)> {
-        let turned: Vec<Bundle> = Up::ALL
+    ) -> Result<(Vec<Vec<f32>>, Option<Candidate>)> {
+        let candidates = self.up.candidates(bundle);
+        let turned: Vec<Bundle> = candidates
             .iter()
-            .map(|u| crate::augment::turned(bundle, &u.to_y_up()))
+            .map(|c| crate::augment::turned(bundle, &c.to_y_up))
             .collect();
         let refs: Vec<&Bundle> = turned.iter().collect();
         let mut probs = self.probabilities(&refs, attention)?;
@@ -242,7 +257,7 @@ impl Predictor {
             })
             .collect();
         let best = crate::orient::most_confident(&scores);
-        Ok((probs.swap_remove(best), Some(Up::ALL[best])))
+        Ok((probs.swap_remove(best), Some(candidates[best])))
     }
 
     /// probabilities: [bundles][N][C] class probabilities: the mean over the headings and an
@@ -411,8 +426,9 @@ pub fn write_outputs(
     }
     if let Some(p) = &t.png {
         // The views assume y up; turn the file for the picture only.
-        let found = labels.up.as_deref().and_then(Up::from_name);
-        let upright = turn_to_y_up(input, found.or(up.fixed()).unwrap_or(Up::PosY));
+        let found = labels.up.as_deref().and_then(Candidate::from_name);
+        let fixed = Candidate::axis(up.fixed().unwrap_or(Up::PosY));
+        let upright = turn_to(input, &found.unwrap_or(fixed));
         let m = Labelled {
             mesh: &upright,
             ..m

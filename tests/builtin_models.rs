@@ -287,6 +287,35 @@ fn eval_up_auto_undoes_turn_axes() {
     }
 }
 
+/// `met eval --turn any` (each mesh turned by a uniform random rotation, so stood on no file
+/// axis) with `--up auto`, which also tries the surface's principal axes, gives the human model
+/// back its unturned score on its two fixture training bodies (within a point), where the six
+/// axes alone (`--up axes`) lose more than a point; auto names a direction, not an axis.
+#[test]
+fn eval_up_auto_undoes_turn_any_with_principal_axes() {
+    let tmp = tempfile::tempdir().unwrap();
+    let data = prep("human_seg", tmp.path());
+    let d = data.to_str().unwrap();
+    let eval = |extra: &[&str]| -> serde_json::Value {
+        let mut args = vec!["eval", "--model", "human", "--split", "train", "--data", d];
+        args.extend_from_slice(extra);
+        serde_json::from_str(&ok(&args)).unwrap()
+    };
+    let acc = |r: &serde_json::Value| r["area_accuracy"].as_f64().unwrap();
+    let plain = acc(&eval(&["--up", "y"]));
+    let any = ["--turn", "any", "--turn-seed", "0"];
+    let axes = acc(&eval(&[&any[..], &["--up", "axes"]].concat()));
+    let auto = eval(&[&any[..], &["--up", "auto"]].concat());
+    assert!(
+        (acc(&auto) - plain).abs() < 0.01 && axes < acc(&auto) - 0.01,
+        "auto {} axes {axes} plain {plain}",
+        acc(&auto)
+    );
+    for m in auto["per_mesh"].as_array().unwrap() {
+        assert!(m["up"].as_str().is_some_and(|u| u.starts_with('[')), "{m}");
+    }
+}
+
 /// `met eval --headings K` averages the class probabilities over K headings: a model trained
 /// for any heading scores about as well; 0 headings is refused in one line.
 #[test]
@@ -484,6 +513,48 @@ fn up_auto_finds_the_up_axis_of_a_vase_and_an_alien() {
             );
         }
     }
+}
+
+/// A body tilted 45 degrees (about z, so up is (-0.707, 0.707, 0) in the file) is stood up by
+/// `met predict --up auto` along its principal axis: labels.json names that direction (within
+/// 10 degrees) and the labels are the upright file's (95% of faces).
+#[test]
+fn up_auto_stands_up_a_tilted_body() {
+    let tmp = tempfile::tempdir().unwrap();
+    let mesh = root().join(
+        "fixtures/meshcnn/human_seg/train/MIT_animation__meshes_bouncing__meshes__mesh_0000.obj",
+    );
+    let tilted = tmp.path().join("tilted.obj");
+    let c = 0.5f64.sqrt();
+    write_turned(&mesh, &tilted, |[x, y, z]| {
+        [c * x - c * y, c * x + c * y, z]
+    });
+    let predict = |m: &Path| -> serde_json::Value {
+        let out = tmp.path().join("l.json");
+        ok(&["predict", m.to_str().unwrap(), "-o", out.to_str().unwrap()]);
+        serde_json::from_slice(&std::fs::read(&out).unwrap()).unwrap()
+    };
+    let (upright, found) = (predict(&mesh), predict(&tilted));
+    assert_eq!(upright["up"], "+y");
+    let up: Vec<f64> = found["up"]
+        .as_str()
+        .unwrap()
+        .trim_matches(['[', ']'])
+        .split(',')
+        .map(|t| t.trim().parse().unwrap())
+        .collect();
+    let cos = -c * up[0] + c * up[1];
+    assert!(cos > 10f64.to_radians().cos(), "up {up:?}");
+    let (a, b) = (
+        upright["labels"].as_array().unwrap(),
+        found["labels"].as_array().unwrap(),
+    );
+    let same = a.iter().zip(b).filter(|(x, y)| x == y).count();
+    assert!(
+        same as f64 >= 0.95 * a.len() as f64,
+        "{same} of {}",
+        a.len()
+    );
 }
 
 #[test]
