@@ -331,6 +331,28 @@ target/release/examples/make_ensemble --out "$WORK/runs/human_seg_wide/ensemble"
 #   for e in $(seq 49 63); do "$MET" eval --data "$WORK/prep/human_e32_fd" --split val_adobe \
 #     --model "$WORK/runs/human_e32_fd_wide_long/epochs/0$e" --up auto --headings 4 --up-score shares --smooth 8; done
 #
+# PRINCIPAL AXES AS WAYS UP (met at f8899da): `--up auto` also tries both ends of each principal
+# axis of the surface 15 degrees or more from every file axis (`--up axes`: the six alone).
+# Chosen on val_adobe with the trio's counterparts (replicas trained at 3661fe7 on this CPU: the
+# wider member's epoch 49 of the run above, and the small members again, stopped at 43 and 38),
+# the shipped flags, a rule fixed first: no loss over 0.2 points as given and with --turn axes,
+# a gain of 1 point or more with --turn any. Trio 83.13 / 83.08 with both, 82.78 (auto) against
+# 68.80 (axes) with --turn any: adopted; every figure in results/human_seg/principal_axes_validation.txt.
+#   "$MET" train "${e32fd[@]/--keep-epochs}" "${base[@]}" --stop-at 43 --out "$WORK/runs/human_e32_fd_s0"
+#   "$MET" train "${e32fd[@]/--keep-epochs}" "${base1[@]}" --stop-at 38 --out "$WORK/runs/human_e32_fd_s1"
+#   target/release/examples/make_ensemble --out "$WORK/runs/human_e32_fd_trio" \
+#     "$WORK/runs/human_e32_fd_wide/epochs/049" "$WORK/runs/human_e32_fd_s0/last" "$WORK/runs/human_e32_fd_s1/last"
+#   for turn in none axes any; do for up in axes auto; do t=(); [ $turn != none ] && t=(--turn $turn --turn-seed 0)
+#     "$MET" eval --data "$WORK/prep/human_e32_fd" --split val_adobe --model "$WORK/runs/human_e32_fd_trio" \
+#       --up $up --headings 4 --up-score shares --smooth 8 "${t[@]}"; done; done
+# The test split then (the built-in model and its default flags; results/human_seg/eval*.json;
+# the export below scores the f32 run folder, which was not at hand this time; its f16 copy
+# gives the same labels on 99.99% of faces, and with --up axes the built-in scored 80.79%, as
+# the f32 ensemble did):
+#   "$MET" eval --model human --data "$WORK/prep/human_e32"               # 82.63% (axes: 80.79%)
+#   "$MET" eval --model human --data "$WORK/prep/human_e32" --turn        # 82.60%
+#   "$MET" eval --model human --data "$WORK/prep/human_e32" --turn any    # 82.47% (axes: 68.95%)
+#
 # SMOOTHING (met at 22191d0, chosen with the human pair of 16 eigenvectors, the built-in then;
 # the 32-eigenvector pair above gains as much, 84.33% -> 85.45%): the class probabilities smoothed over
 # each mesh before the labels are read off (`--smooth K`, `--smooth-crease S`), on validation
