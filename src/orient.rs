@@ -117,7 +117,11 @@ impl Candidate {
     pub fn name(&self) -> String {
         match self.axis {
             Some(u) => u.name().to_string(),
-            None => format!("[{:.3}, {:.3}, {:.3}]", self.up[0], self.up[1], self.up[2]),
+            None => {
+                // Rounded first, so that a tiny negative component reads 0.000, not -0.000.
+                let [x, y, z] = self.up.map(|c| (c * 1000.0).round() / 1000.0 + 0.0);
+                format!("[{x:.3}, {y:.3}, {z:.3}]")
+            }
         }
     }
 
@@ -417,6 +421,10 @@ mod tests {
             assert_eq!(c.apply(c.up), [0.0, 1.0, 0.0], "{}", u.name());
             assert_eq!(Candidate::from_name(u.name()), Some(c));
         }
+        assert_eq!(
+            Candidate::direction([-1e-9, s, -s]).name(),
+            "[0.000, 0.707, -0.707]"
+        );
         for bad in ["", "up", "[1, 2]", "[0, 0, 0]", "[1, x, 0]", "[nan, 1, 0]"] {
             assert_eq!(Candidate::from_name(bad), None, "{bad}");
         }
