@@ -49,12 +49,6 @@ impl Up {
     pub fn from_name(name: &str) -> Option<Up> {
         Up::ALL.into_iter().find(|u| u.name() == name)
     }
-
-    /// `v` turned so that this axis points along +y.
-    pub fn apply(self, v: [f64; 3]) -> [f64; 3] {
-        let r = self.to_y_up().map(|row| row.map(f64::from));
-        [0, 1, 2].map(|i| r[i][0] * v[0] + r[i][1] * v[1] + r[i][2] * v[2])
-    }
 }
 
 /// A way up that `--up auto` tries: a direction of the file's frame and the rotation that
@@ -361,12 +355,9 @@ mod tests {
             Up::NegZ => [0.0, 0.0, -1.0],
         };
         for u in Up::ALL {
-            assert_eq!(u.apply(axis(u)), [0.0, 1.0, 0.0], "{}", u.name());
-            let r = u.to_y_up();
-            let det = r[0][0] * (r[1][1] * r[2][2] - r[1][2] * r[2][1])
-                - r[0][1] * (r[1][0] * r[2][2] - r[1][2] * r[2][0])
-                + r[0][2] * (r[1][0] * r[2][1] - r[1][1] * r[2][0]);
-            assert_eq!(det, 1.0, "{}", u.name());
+            let c = Candidate::axis(u);
+            assert_eq!(c.apply(axis(u)), [0.0, 1.0, 0.0], "{}", u.name());
+            assert_eq!(det(&u.to_y_up()), 1.0, "{}", u.name());
         }
     }
 

@@ -101,19 +101,9 @@ pub struct PredictArgs {
     pub jobs: Option<usize>,
 }
 
-/// `mesh` turned so that its `up` axis is y: z-up (x, y, z) -> (x, z, -y), a rotation of -90
-/// degrees about x (no mirror, so face orientation and normals stay right).
-pub fn turn_to_y_up(mesh: &InputMesh, up: Up) -> InputMesh {
-    let mut out = mesh.clone();
-    if up != Up::PosY {
-        for v in &mut out.vertices {
-            *v = up.apply(*v);
-        }
-    }
-    out
-}
-
-/// `mesh` turned so that the candidate's up direction is y.
+/// `mesh` turned so that the candidate's up direction is y: for a z-up file (x, y, z) ->
+/// (x, z, -y), a rotation of -90 degrees about x (no mirror, so face orientation and normals
+/// stay right).
 pub fn turn_to(mesh: &InputMesh, way: &Candidate) -> InputMesh {
     let mut out = mesh.clone();
     if way.axis != Some(Up::PosY) {
@@ -204,7 +194,10 @@ impl Predictor {
     pub fn predict_mesh(&self, input: InputMesh, path: &Path) -> Result<(Labels, InputMesh)> {
         let info = &self.loaded.info;
         let mut prepared = crate::prep::prepare_mesh(
-            turn_to_y_up(&input, self.up.fixed().unwrap_or(Up::PosY)),
+            turn_to(
+                &input,
+                &Candidate::axis(self.up.fixed().unwrap_or(Up::PosY)),
+            ),
             None,
             &info.prep,
             path,

@@ -501,15 +501,10 @@ fn up_auto_finds_the_up_axis_of_a_vase_and_an_alien() {
             write_with_up(mesh, up, &turned);
             let found = predict(&turned, "auto");
             assert_eq!(found["up"], up, "{model} {}", mesh.display());
-            let (a, b) = (
-                upright["labels"].as_array().unwrap(),
-                found["labels"].as_array().unwrap(),
-            );
-            let same = a.iter().zip(b).filter(|(x, y)| x == y).count();
+            let (same, faces) = same_labels(&upright, &found);
             assert!(
-                same as f64 >= 0.99 * a.len() as f64,
-                "{model} {up}: {same} of {}",
-                a.len()
+                same as f64 >= 0.99 * faces as f64,
+                "{model} {up}: {same} of {faces}"
             );
         }
     }
@@ -545,16 +540,17 @@ fn up_auto_stands_up_a_tilted_body() {
         .collect();
     let cos = -c * up[0] + c * up[1];
     assert!(cos > 10f64.to_radians().cos(), "up {up:?}");
+    let (same, faces) = same_labels(&upright, &found);
+    assert!(same as f64 >= 0.95 * faces as f64, "{same} of {faces}");
+}
+
+/// How many faces two labels.json give the same label, and of how many.
+fn same_labels(a: &serde_json::Value, b: &serde_json::Value) -> (usize, usize) {
     let (a, b) = (
-        upright["labels"].as_array().unwrap(),
-        found["labels"].as_array().unwrap(),
+        a["labels"].as_array().unwrap(),
+        b["labels"].as_array().unwrap(),
     );
-    let same = a.iter().zip(b).filter(|(x, y)| x == y).count();
-    assert!(
-        same as f64 >= 0.95 * a.len() as f64,
-        "{same} of {}",
-        a.len()
-    );
+    (a.iter().zip(b).filter(|(x, y)| x == y).count(), a.len())
 }
 
 #[test]
