@@ -32,7 +32,10 @@ enum Command {
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => return usage_error(e),
+    };
     // No output of this command may overwrite a file it read (met::atomic).
     met::atomic::protect_inputs();
     if matches!(
@@ -61,4 +64,30 @@ fn main() -> ExitCode {
             ExitCode::FAILURE
         }
     }
+}
+
+/// A flag or argument clap refused, on one line like every other error (clap's own text spans
+/// several: the problem, the usage, a hint to try --help), exit status 2 as clap's. --help,
+/// --version and a bare `met` print clap's full text as usual.
+fn usage_error(e: clap::Error) -> ExitCode {
+    use clap::error::ErrorKind;
+    if matches!(
+        e.kind(),
+        ErrorKind::DisplayHelp
+            | ErrorKind::DisplayVersion
+            | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand
+    ) {
+        e.exit();
+    }
+    let text = e.render().to_string();
+    let mut line = String::new();
+    let parts = text.lines().map(str::trim);
+    for part in parts.filter(|l| !l.is_empty() && !l.starts_with("For more information")) {
+        if !line.is_empty() {
+            line.push_str(if line.ends_with(':') { " " } else { "; " });
+        }
+        line.push_str(part);
+    }
+    eprintln!("met: {}", line.strip_prefix("error: ").unwrap_or(&line));
+    ExitCode::from(2)
 }

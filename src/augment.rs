@@ -74,6 +74,11 @@ pub struct AugmentSettings {
     /// (0: none; [`warp`]): parts placed otherwise than in the data set (other poses).
     #[serde(default)]
     pub warp: f32,
+    /// Last of all, the up axis tilted to a direction drawn uniformly from the cap of
+    /// directions within this many degrees of it (0: none): meshes that do not stand exactly
+    /// on an axis, and a model that leans less on the exact vertical.
+    #[serde(default)]
+    pub tilt: f32,
 }
 
 impl Default for AugmentSettings {
@@ -86,6 +91,7 @@ impl Default for AugmentSettings {
             flip_eigenvectors: true,
             stretch: 0.0,
             warp: 0.0,
+            tilt: 0.0,
         }
     }
 }
@@ -100,6 +106,7 @@ impl AugmentSettings {
             && !self.flip_eigenvectors
             && self.stretch == 0.0
             && self.warp == 0.0
+            && self.tilt == 0.0
     }
 }
 
@@ -191,6 +198,33 @@ pub fn augment(bundle: &mut Bundle, settings: &AugmentSettings, rng: &mut impl R
     if settings.warp > 0.0 {
         warp::random_warp(bundle, settings.warp, rng);
     }
+    if settings.tilt > 0.0 {
+        rotate(bundle, &random_tilt(settings.tilt, rng));
+    }
+}
+
+/// A rotation that takes the up axis (y) to a direction drawn uniformly (by solid angle) from
+/// the cap within `max_degrees` of it: cos of the tilt uniform in [cos max, 1], the tilt's
+/// azimuth uniform.
+pub fn random_tilt(max_degrees: f32, rng: &mut impl Rng) -> [[f32; 3]; 3] {
+    let cos_max = (max_degrees as f64).to_radians().cos();
+    let cos_a = rng.random_range(cos_max..=1.0);
+    let azimuth = rng.random_range(0.0..std::f64::consts::TAU);
+    rotation_about_horizontal(azimuth, cos_a.acos())
+}
+
+/// Rotation by `angle` radians about the horizontal unit axis (cos azimuth, 0, sin azimuth)
+/// (Rodrigues' formula, row-major).
+pub fn rotation_about_horizontal(azimuth: f64, angle: f64) -> [[f32; 3]; 3] {
+    let (ux, uz) = (azimuth.cos(), azimuth.sin());
+    let (s, c) = angle.sin_cos();
+    let t = 1.0 - c;
+    [
+        [c + ux * ux * t, -uz * s, ux * uz * t],
+        [uz * s, c, -ux * s],
+        [ux * uz * t, ux * s, c + uz * uz * t],
+    ]
+    .map(|r| r.map(|v| v as f32))
 }
 
 /// v -> (f0 vx, f1 vy, f2 vz) for every vertex of the real rows; the normal of the stretched
@@ -354,6 +388,7 @@ mod tests {
             flip_eigenvectors: false,
             stretch: 0.0,
             warp: 0.0,
+            tilt: 0.0,
         };
         let mut turned = 0;
         for _ in 0..20 {
@@ -396,6 +431,29 @@ mod tests {
             [0., 0., -1.],
         ];
         assert_eq!(ups, want);
+    }
+
+    #[test]
+    fn tilts_are_proper_rotations_within_the_cap() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+        let mut widest = 0.0f64;
+        for _ in 0..500 {
+            let m = random_tilt(30.0, &mut rng);
+            let det = m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
+                - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
+                + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0]);
+            assert!((det - 1.0).abs() < 1e-5);
+            let up = apply(&m, &[0.0, 1.0, 0.0]);
+            assert!((up.iter().map(|x| x * x).sum::<f32>() - 1.0).abs() < 1e-5);
+            let degrees = (up[1] as f64).clamp(-1.0, 1.0).acos().to_degrees();
+            assert!(degrees <= 30.0 + 1e-3, "tilted {degrees} degrees");
+            widest = widest.max(degrees);
+        }
+        assert!(widest > 25.0, "never tilted past {widest} degrees");
+        // A quarter turn about +x takes y to +z.
+        let m = rotation_about_horizontal(0.0, std::f64::consts::FRAC_PI_2);
+        let up = apply(&m, &[0.0, 1.0, 0.0]);
+        assert!((up[2] - 1.0).abs() < 1e-6 && up[0].abs() < 1e-6, "{up:?}");
     }
 
     #[test]

@@ -181,6 +181,16 @@ fn augmentation_keeps_normals_and_eigenvector_columns() {
         augment(&mut bent, &with_warp, &mut rng3);
         check(&bent);
         assert_ne!(bent.features, stretched.features, "--warp moved nothing");
+        // ... and with --tilt they follow the tilted faces.
+        let mut tilted = orig.clone();
+        let with_tilt = AugmentSettings {
+            tilt: 30.0,
+            ..with_warp
+        };
+        let mut rng4 = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        augment(&mut tilted, &with_tilt, &mut rng4);
+        check(&tilted);
+        assert_ne!(tilted.features, bent.features, "--tilt moved nothing");
         for e in 12..d {
             let col = |x: &Bundle| -> Vec<f32> {
                 x.features
@@ -227,6 +237,7 @@ fn stretch_changes_proportions_within_its_range() {
         flip_eigenvectors: false,
         stretch: 0.2,
         warp: 0.0,
+        tilt: 0.0,
     };
     let mut spread = 0.0f64;
     for seed in 0..6 {

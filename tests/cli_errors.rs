@@ -139,6 +139,31 @@ fn bad_flags() {
         s(&cfg),
     ]);
     assert_fails_with(&o, &["train000.safetensors", "in_dim 28"]);
+    let o = met(&[
+        "train",
+        "--data",
+        s(&data),
+        "--out",
+        s(&out),
+        "--tilt",
+        "120",
+    ]);
+    assert_fails_with(&o, &["--tilt", "give 0 (none) to 90 degrees"]);
+    assert_eq!(o.status.code(), Some(2), "clap's usage status");
+    // clap's other refusals are folded onto one line too.
+    let o = met(&["predict"]);
+    assert_fails_with(
+        &o,
+        &[
+            "required arguments",
+            "--output <OUTPUT>",
+            "Usage: met predict",
+        ],
+    );
+    let o = met(&["train", "--data", s(&data), "--rotate", "sideways"]);
+    assert_fails_with(&o, &["'sideways'", "possible values: none, up, axes, so3"]);
+    let o = met(&["eval", "--bogus"]);
+    assert_fails_with(&o, &["unexpected argument '--bogus'"]);
     #[cfg(not(feature = "cuda"))]
     {
         let o = met(&[

@@ -140,7 +140,8 @@ fn stop_at_then_resume_keeps_the_runs_settings() {
 }
 
 /// `--val-split` validates on another split of the manifest (here the test split) instead of
-/// a hold-out of the training split; the run keeps it on --resume, and `--warp` is kept too.
+/// a hold-out of the training split; the run keeps it on --resume, and `--warp` and `--tilt`
+/// are kept too.
 #[test]
 fn val_split_validates_on_that_split_and_resume_keeps_it() {
     let tmp = tempfile::tempdir().unwrap();
@@ -163,7 +164,16 @@ fn val_split_validates_on_that_split_and_resume_keeps_it() {
         "2",
     ];
     let mut first = common.to_vec();
-    first.extend(["--val-split", "test", "--warp", "0.1", "--stop-at", "1"]);
+    first.extend([
+        "--val-split",
+        "test",
+        "--warp",
+        "0.1",
+        "--tilt",
+        "20",
+        "--stop-at",
+        "1",
+    ]);
     met(&first);
     let s = state(&run);
     assert_eq!(s["val_split"], "test");
@@ -176,6 +186,7 @@ fn val_split_validates_on_that_split_and_resume_keeps_it() {
         "{held_out:?}"
     );
     assert!((s["augment"]["warp"].as_f64().unwrap() - 0.1).abs() < 1e-6);
+    assert_eq!(s["augment"]["tilt"].as_f64().unwrap(), 20.0);
     // The model records its classes' mean shares of the training area (for --up auto).
     let config: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(run.join("last/config.json")).unwrap())

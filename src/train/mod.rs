@@ -128,6 +128,10 @@ pub struct TrainArgs {
     /// set's (e.g. people in other poses).
     #[arg(long, default_value_t = 0.0, value_name = "W", value_parser = parse_warp)]
     pub warp: f32,
+    /// Random tilt: the up axis turned to a direction within DEG degrees of it, uniform over
+    /// that cap (default 0: none), for data that does not stand exactly on an axis.
+    #[arg(long, default_value_t = 0.0, value_name = "DEG", value_parser = parse_tilt)]
+    pub tilt: f32,
     /// Keep the sign of every eigenvector column (default: each flipped with probability 1/2).
     #[arg(long)]
     pub no_eigen_flip: bool,
@@ -161,6 +165,7 @@ impl TrainArgs {
             flip_eigenvectors: !self.no_eigen_flip,
             stretch: self.stretch,
             warp: self.warp,
+            tilt: self.tilt,
         };
         (!s.is_identity()).then_some(s)
     }
@@ -183,6 +188,16 @@ fn parse_warp(s: &str) -> std::result::Result<f32, String> {
         Ok(v)
     } else {
         Err(format!("{v}: give 0 (none) to 0.3"))
+    }
+}
+
+/// `--tilt`: degrees off the up axis, at most a right angle.
+fn parse_tilt(s: &str) -> std::result::Result<f32, String> {
+    let v: f32 = s.parse().map_err(|e| format!("{e}"))?;
+    if (0.0..=90.0).contains(&v) {
+        Ok(v)
+    } else {
+        Err(format!("{v}: give 0 (none) to 90 degrees"))
     }
 }
 
