@@ -43,6 +43,7 @@ fn main() {
             max_faces: 2412,
             eigenvectors: 16,
             lambda: 8.0,
+            hks: 0,
             jobs,
             force: true,
         };

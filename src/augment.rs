@@ -1,7 +1,9 @@
 //! Training-time augmentation of a bundle's feature rows (DESIGN.md section 6), from a seeded
 //! Rust RNG so that runs and resumes are reproducible (candle's CPU RNG cannot be seeded).
 //!
-//! Feature row layout: v1 v2 v3 (columns 0..9), unit normal (9..12), eigenvectors (12..).
+//! Feature row layout: v1 v2 v3 (columns 0..9), unit normal (9..12), E eigenvectors
+//! (12..12 + E), then any heat kernel signature columns, which no augmentation changes (they
+//! have no sign and do not move with the mesh).
 //! A random rotation R ([`Rotation`]: none, about the up axis y, or uniform over SO(3)), an
 //! isotropic scale s and a translation t map every vertex v -> s R v + t; the normal of the
 //! transformed triangle is R n (scale and translation do not change a unit normal). Each
@@ -159,7 +161,7 @@ pub fn apply(m: &[[f32; 3]; 3], v: &[f32]) -> [f32; 3] {
 
 /// Augment the real feature rows of `bundle` in place.
 pub fn augment(bundle: &mut Bundle, settings: &AugmentSettings, rng: &mut impl Rng) {
-    let e = bundle.feature_dim() - 12;
+    let e = bundle.meta.eigenvectors;
     let rot = match settings.rotate {
         Rotation::So3 => random_rotation(rng),
         Rotation::Up => rotation_about_y(rng.random_range(0.0..std::f64::consts::TAU)),
@@ -254,7 +256,7 @@ pub fn turn_about_up(bundle: &mut Bundle, angle: f64) {
 
 /// Turn the real feature rows of `bundle` by `rot` (row-major, a proper rotation).
 pub fn rotate(bundle: &mut Bundle, rot: &[[f32; 3]; 3]) {
-    let e = bundle.feature_dim() - 12;
+    let e = bundle.meta.eigenvectors;
     transform(bundle, rot, 1.0, [0.0; 3], &vec![1.0; e]);
 }
 
@@ -265,7 +267,8 @@ pub fn turned(bundle: &Bundle, rot: &[[f32; 3]; 3]) -> Bundle {
     b
 }
 
-/// v -> scale * rot v + shift for every vertex, n -> rot n, eigenvector column j times signs[j].
+/// v -> scale * rot v + shift for every vertex, n -> rot n, eigenvector column j times signs[j]
+/// (`signs`: [E]; the columns after them are left as they are).
 fn transform(bundle: &mut Bundle, rot: &[[f32; 3]; 3], scale: f32, shift: [f32; 3], signs: &[f32]) {
     let d = bundle.feature_dim();
     let f = bundle.meta.num_faces.min(bundle.n);
@@ -465,6 +468,41 @@ mod tests {
         let r: Rotation = serde_json::from_str("\"up\"").unwrap();
         assert_eq!(r, Rotation::Up);
         assert_eq!(serde_json::to_string(&Rotation::So3).unwrap(), "\"so3\"");
+    }
+
+    /// Heat kernel signature columns (after the eigenvectors) keep their values: they have no
+    /// sign and do not move with the mesh.
+    #[test]
+    fn signature_columns_are_left_alone() {
+        let mut b0 = crate::bundle::tests::strip_bundle();
+        b0.meta.hks = 2;
+        let d = b0.feature_dim();
+        b0.features = (0..b0.n * d)
+            .map(|i| {
+                if i < 2 * d {
+                    (i as f32 * 0.37).sin()
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        let settings = AugmentSettings {
+            rotate: Rotation::So3,
+            stretch: 0.2,
+            tilt: 20.0,
+            ..AugmentSettings::default()
+        };
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+        let mut flipped = false;
+        for _ in 0..10 {
+            let mut b = b0.clone();
+            augment(&mut b, &settings, &mut rng);
+            for (row, old) in b.features.chunks_exact(d).zip(b0.features.chunks_exact(d)) {
+                assert_eq!(row[14..], old[14..]);
+                flipped |= row[12] == -old[12] && old[12] != 0.0;
+            }
+        }
+        assert!(flipped, "no eigenvector column was flipped");
     }
 
     #[test]

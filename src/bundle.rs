@@ -5,7 +5,7 @@
 //! never stored: they are rebuilt from `neighbors`, `cluster` and `valid` when a batch is built.
 
 use crate::error::{Error, Result};
-use crate::limits::{MAX_BUNDLE_BYTES, MAX_CLASSES, MAX_EIGENVECTORS, MAX_FACES};
+use crate::limits::{MAX_BUNDLE_BYTES, MAX_CLASSES, MAX_EIGENVECTORS, MAX_FACES, MAX_HKS};
 use safetensors::tensor::{Dtype, SafeTensors, TensorView};
 use std::collections::HashMap;
 use std::path::Path;
@@ -28,6 +28,10 @@ pub struct BundleMeta {
     pub num_clusters: usize,
     pub eigenvectors: usize,
     pub lambda: f64,
+    /// H heat-kernel-signature columns after the eigenvectors (metadata `hks`, written only
+    /// when H > 0, so default bundles are as DESIGN.md lists them).
+    #[serde(default)]
+    pub hks: usize,
 }
 
 /// One prepared mesh. Row-major flat buffers; shapes in the field docs.
@@ -38,7 +42,7 @@ pub struct Bundle {
     pub n: usize,
     /// Neighbour table width K (max dual-graph degree, at least 3).
     pub k: usize,
-    /// features: [N, 12 + E]  (v1 v2 v3 normal eigvecs; zero rows for padding)
+    /// features: [N, 12 + E + H]  (v1 v2 v3 normal eigvecs hks; zero rows for padding)
     pub features: Vec<f32>,
     /// neighbors: [N, K]  dual-graph neighbours, -1 padded
     pub neighbors: Vec<i64>,
@@ -57,9 +61,9 @@ pub struct Bundle {
 }
 
 impl Bundle {
-    /// Width of a feature row, 12 + E.
+    /// Width of a feature row, 12 + E + H.
     pub fn feature_dim(&self) -> usize {
-        crate::features::feature_width(self.meta.eigenvectors)
+        crate::features::feature_width(self.meta.eigenvectors, self.meta.hks)
     }
 
     pub fn num_faces(&self) -> usize {
@@ -85,10 +89,16 @@ impl Bundle {
         let (n, k, f) = (self.n, self.k, self.meta.num_faces);
         let (e, nv) = (self.meta.eigenvectors, self.meta.num_vertices);
         // Sizes first, so that no product below can overflow.
-        if n > MAX_FACES || e > MAX_EIGENVECTORS || nv > 3 * MAX_FACES + 3 || k > MAX_FACES {
+        let h = self.meta.hks;
+        if n > MAX_FACES
+            || e > MAX_EIGENVECTORS
+            || h > MAX_HKS
+            || nv > 3 * MAX_FACES + 3
+            || k > MAX_FACES
+        {
             return Err(format!(
-                "N = {n}, K = {k}, E = {e} or {nv} vertices beyond the limits (N, K <= \
-                 {MAX_FACES}, E <= {MAX_EIGENVECTORS})"
+                "N = {n}, K = {k}, E = {e}, H = {h} or {nv} vertices beyond the limits (N, K <= \
+                 {MAX_FACES}, E <= {MAX_EIGENVECTORS}, H <= {MAX_HKS})"
             ));
         }
         if f == 0 || f > n {
@@ -217,6 +227,7 @@ impl Bundle {
             .collect::<std::result::Result<Vec<_>, _>>()
             .map_err(|e| Error::invalid(format!("bundle serialisation: {e}")))?;
         let m = &self.meta;
+        let hks = (m.hks > 0).then(|| ("hks", m.hks.to_string()));
         let meta: HashMap<String, String> = [
             ("format", FORMAT.to_string()),
             ("version", m.version.to_string()),
@@ -229,6 +240,7 @@ impl Bundle {
             ("lambda", m.lambda.to_string()),
         ]
         .into_iter()
+        .chain(hks)
         .map(|(a, b)| (a.to_string(), b))
         .collect();
         safetensors::serialize(views, Some(meta))
@@ -270,6 +282,11 @@ impl Bundle {
             lambda: get("lambda")?
                 .parse()
                 .map_err(|_| bad("metadata `lambda`".into()))?,
+            hks: if md.contains_key("hks") {
+                num("hks")?
+            } else {
+                0
+            },
         };
         if meta.version > VERSION {
             return Err(bad(format!(
@@ -303,10 +320,13 @@ impl Bundle {
             faces: from_le(tensor("faces", Dtype::I64, 2)?.1, i64::from_le_bytes),
             meta,
         };
-        if b.meta.eigenvectors > MAX_EIGENVECTORS || fs[1] != b.feature_dim() {
+        if b.meta.eigenvectors > MAX_EIGENVECTORS
+            || b.meta.hks > MAX_HKS
+            || fs[1] != b.feature_dim()
+        {
             return Err(bad(format!(
-                "features have {} columns, metadata says 12 + {}",
-                fs[1], b.meta.eigenvectors
+                "features have {} columns, metadata says 12 + {} + {}",
+                fs[1], b.meta.eigenvectors, b.meta.hks
             )));
         }
         b.validate(path)?;
@@ -341,7 +361,7 @@ pub(crate) mod tests {
     /// A two-triangle strip padded to N = 4, two clusters.
     pub fn strip_bundle() -> Bundle {
         let e = 2;
-        let (n, k, d) = (4, 3, crate::features::feature_width(e));
+        let (n, k, d) = (4, 3, crate::features::feature_width(e, 0));
         let mut features = vec![0f32; n * d];
         for (i, x) in features.iter_mut().take(2 * d).enumerate() {
             *x = (i as f32 * 0.37).sin();
@@ -356,6 +376,7 @@ pub(crate) mod tests {
                 num_clusters: 2,
                 eigenvectors: e,
                 lambda: 8.0,
+                hks: 0,
             },
             n,
             k,
@@ -377,6 +398,19 @@ pub(crate) mod tests {
         let b = strip_bundle();
         b.save(&p).unwrap();
         assert_eq!(Bundle::load(&p).unwrap(), b);
+        let bytes = std::fs::read(&p).unwrap();
+        let (_, header) = SafeTensors::read_metadata(&bytes).unwrap();
+        assert!(!header.metadata().as_ref().unwrap().contains_key("hks"));
+        // With heat kernel signature columns: metadata `hks`, three columns more.
+        let mut h = strip_bundle();
+        h.meta.hks = 3;
+        h.features = (0..h.n * h.feature_dim())
+            .map(|i| if i < 2 * h.feature_dim() { 0.5 } else { 0.0 })
+            .collect();
+        h.save(&p).unwrap();
+        let back = Bundle::load(&p).unwrap();
+        assert_eq!((back.meta.hks, back.feature_dim()), (3, 17));
+        assert_eq!(back, h);
     }
 
     #[test]

@@ -81,9 +81,9 @@ impl ModelInfo {
         let bad = |msg: String| Err(Error::input(path, msg));
         if bundle.feature_dim() != cfg.in_dim {
             return bad(format!(
-                "bundle has 12 + {} feature columns but the model expects in_dim {} \
-                 (prepared with different --eigenvectors?)",
-                bundle.meta.eigenvectors, cfg.in_dim
+                "bundle has 12 + {} + {} feature columns but the model expects in_dim {} \
+                 (prepared with different --eigenvectors or --hks?)",
+                bundle.meta.eigenvectors, bundle.meta.hks, cfg.in_dim
             ));
         }
         if bundle.meta.num_clusters > cfg.max_clusters {

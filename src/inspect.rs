@@ -33,8 +33,8 @@ pub fn describe(b: &Bundle) -> String {
     );
     let _ = writeln!(
         s,
-        "settings    E = {}, lambda = {}",
-        m.eigenvectors, m.lambda
+        "settings    E = {}, H = {} (heat kernel signature), lambda = {}",
+        m.eigenvectors, m.hks, m.lambda
     );
     let _ = writeln!(s, "tensors");
     let rows = [

@@ -16,6 +16,8 @@ pub const MAX_FACES: usize = 1 << 18;
 pub const MAX_VERTICES: usize = 1 << 18;
 /// Largest `--eigenvectors` (E).
 pub const MAX_EIGENVECTORS: usize = 256;
+/// Largest `--hks` (H).
+pub const MAX_HKS: usize = 64;
 /// Most `--jobs` worker threads.
 pub const MAX_JOBS: usize = 1024;
 

@@ -121,6 +121,7 @@ fn strip_has_path_spectrum() {
         &FeatureSettings {
             eigenvectors: 16,
             lambda: 8.0,
+            hks: 0,
         },
     );
     let want: Vec<Vec<u32>> = vec![
@@ -146,6 +147,7 @@ fn strip_has_path_spectrum() {
         &FeatureSettings {
             eigenvectors: 2,
             lambda: 2.0,
+            hks: 0,
         },
     );
     assert_eq!(f.num_clusters, 4);
@@ -163,6 +165,7 @@ fn cube_is_one_component_of_degree_three() {
         &FeatureSettings {
             eigenvectors: 4,
             lambda: 2.0,
+            hks: 0,
         },
     );
     assert_eq!(f.num_components, 1);
@@ -284,6 +287,7 @@ fn bad_input_is_an_error_not_a_panic() {
     let bad_lambda = FeatureSettings {
         eigenvectors: 16,
         lambda: 0.0,
+        hks: 0,
     };
     assert!(features::compute(&mesh(&tri, &[[0, 1, 2]]), &bad_lambda).is_err());
     // a degenerate (zero-area) face is not an error, and gives no NaN
@@ -395,4 +399,81 @@ fn repeated_eigenvalues_of_a_torus_match_the_dense_solver() {
     let f = check(&m, &FeatureSettings::default());
     assert_eq!(f.num_clusters, 42);
     eprintln!("torus solver: {:?}", sparse.solver);
+}
+
+/// A grid of `w` x `h` unit squares (two triangles each), flat in z = 0 or, with `bend`,
+/// rolled up about the y axis into a half cylinder (the same faces and neighbours).
+fn grid(w: u32, h: u32, bend: bool) -> Mesh {
+    let mut v = Vec::new();
+    for j in 0..=h {
+        for i in 0..=w {
+            let x = i as f64;
+            v.push(if bend {
+                let a = std::f64::consts::PI * x / w as f64;
+                let r = w as f64 / std::f64::consts::PI;
+                [r * a.cos(), j as f64, r * a.sin()]
+            } else {
+                [x, j as f64, 0.0]
+            });
+        }
+    }
+    let at = |i: u32, j: u32| j * (w + 1) + i;
+    let mut faces = Vec::new();
+    for j in 0..h {
+        for i in 0..w {
+            faces.push([at(i, j), at(i + 1, j), at(i + 1, j + 1)]);
+            faces.push([at(i, j), at(i + 1, j + 1), at(i, j + 1)]);
+        }
+    }
+    mesh(&v, &faces)
+}
+
+/// --hks H appends H columns after the eigenvectors and changes nothing before them (nor the
+/// Ward clusters); they are positive with mean 1, and a bent copy of the mesh has the same.
+#[test]
+fn heat_kernel_signature_columns_follow_the_rows_and_ignore_bending() {
+    let (e, h) = (6, 4);
+    let plain = FeatureSettings {
+        eigenvectors: e,
+        lambda: 4.0,
+        hks: 0,
+    };
+    let with = FeatureSettings { hks: h, ..plain };
+    let flat = grid(8, 3, false);
+    let a = features::compute(&flat, &plain).unwrap();
+    let b = features::compute(&flat, &with).unwrap();
+    let (wa, wb) = (12 + e, 12 + e + h);
+    assert_eq!(features::feature_width(e, h), wb);
+    let f = flat.faces.len();
+    assert_eq!(b.features.len(), f * wb);
+    assert_eq!(a.cluster, b.cluster);
+    for i in 0..f {
+        assert_eq!(
+            a.features[i * wa..(i + 1) * wa],
+            b.features[i * wb..i * wb + wa]
+        );
+    }
+    for j in 0..h {
+        let col: Vec<f32> = (0..f).map(|i| b.features[i * wb + wa + j]).collect();
+        assert!(col.iter().all(|&x| x > 0.0 && x.is_finite()), "{col:?}");
+        let mean = col.iter().sum::<f32>() / f as f32;
+        assert!((mean - 1.0).abs() < 1e-4, "column {j} mean {mean}");
+        // Faces on the border of the grid (corners) differ from those inside.
+        let (lo, hi) = col
+            .iter()
+            .fold((f32::MAX, 0f32), |(l, u), &x| (l.min(x), u.max(x)));
+        assert!(hi - lo > 1e-3, "column {j} is constant");
+    }
+    let bent = features::compute(&grid(8, 3, true), &with).unwrap();
+    assert_ne!(
+        bent.features[..9],
+        b.features[..9],
+        "the bend moved no vertex"
+    );
+    for i in 0..f {
+        assert_eq!(
+            bent.features[i * wb + wa..(i + 1) * wb],
+            b.features[i * wb + wa..(i + 1) * wb]
+        );
+    }
 }

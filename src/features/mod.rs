@@ -3,10 +3,12 @@
 //!
 //! Files: [`standardise`] (coordinates to [-1, 1]), [`dual_graph`] (adjacency, areas,
 //! normals), [`laplacian`] and [`eigen`] (sparse shift-invert eigensolver on faer),
-//! [`ward`] (scikit-learn-compatible constrained Ward).
+//! [`ward`] (scikit-learn-compatible constrained Ward), [`hks`] (heat kernel signature, an
+//! optional extra over DESIGN.md's rows).
 
 pub mod dual_graph;
 pub mod eigen;
+pub mod hks;
 pub mod lanczos;
 pub mod laplacian;
 pub mod standardise;
@@ -21,6 +23,9 @@ pub struct FeatureSettings {
     pub eigenvectors: usize,
     /// lambda: M = round(V / lambda) clusters (default 8).
     pub lambda: f64,
+    /// H, heat-kernel-signature columns after the eigenvectors (default 0: DESIGN.md's rows).
+    #[serde(default)]
+    pub hks: usize,
 }
 
 impl Default for FeatureSettings {
@@ -28,6 +33,7 @@ impl Default for FeatureSettings {
         Self {
             eigenvectors: 16,
             lambda: 8.0,
+            hks: 0,
         }
     }
 }
@@ -37,7 +43,7 @@ impl Default for FeatureSettings {
 pub struct Features {
     /// vertices: [V] standardised to [-1, 1] (bbox centre, half the largest extent)
     pub vertices: Vec<[f64; 3]>,
-    /// features: [F, 12 + E]  v1 v2 v3 normal eigvecs
+    /// features: [F, 12 + E + H]  v1 v2 v3 normal eigvecs hks
     pub features: Vec<f32>,
     /// neighbors: [F][<= K]  dual-graph neighbours, ascending
     pub neighbors: Vec<Vec<u32>>,
@@ -53,10 +59,11 @@ pub struct Features {
     pub num_components: usize,
 }
 
-/// Width of a feature row: v1, v2, v3, normal, then E eigenvector entries (12 + E). The one
-/// place that says so: bundles, prep and the model's `in_dim` all use it.
-pub fn feature_width(eigenvectors: usize) -> usize {
-    12 + eigenvectors
+/// Width of a feature row: v1, v2, v3, normal, E eigenvector entries, then H heat kernel
+/// signature entries (12 + E + H). The one place that says so: bundles, prep and the model's
+/// `in_dim` all use it.
+pub fn feature_width(eigenvectors: usize, hks: usize) -> usize {
+    12 + eigenvectors + hks
 }
 
 /// M = round(V / lambda) (ties to even, as Python's `round`), at least the number of
@@ -93,7 +100,7 @@ pub fn compute(mesh: &Mesh, settings: &FeatureSettings) -> crate::Result<Feature
     let spectrum = eigen::smallest_nontrivial(&lap, e)?;
 
     // rows t_i in f64: Ward runs on these, as sklearn ran on the float64 features.
-    let width = feature_width(e);
+    let width = feature_width(e, 0);
     let f = mesh.faces.len();
     let mut rows = vec![0.0f64; f * width];
     for (i, face) in mesh.faces.iter().enumerate() {
@@ -113,10 +120,11 @@ pub fn compute(mesh: &Mesh, settings: &FeatureSettings) -> crate::Result<Feature
     );
     let cluster = ward::ward_labels(&rows, width, &graph.neighbors, num_clusters);
     let num_clusters = cluster.iter().max().map_or(0, |&m| m as usize + 1);
+    let features = with_hks(&rows, width, &spectrum, settings.hks);
 
     Ok(Features {
         vertices,
-        features: rows.iter().map(|&x| x as f32).collect(),
+        features,
         neighbors: graph.neighbors,
         area,
         cluster,
@@ -124,4 +132,19 @@ pub fn compute(mesh: &Mesh, settings: &FeatureSettings) -> crate::Result<Feature
         eigenvalues: spectrum.values,
         num_components: graph.num_components,
     })
+}
+
+/// The rows t_i (width 12 + E) as f32, each followed by its H signature entries. Ward has
+/// clustered the rows without them, so clusters are DESIGN.md's whatever H is.
+fn with_hks(rows: &[f64], width: usize, spectrum: &eigen::Spectrum, h: usize) -> Vec<f32> {
+    if h == 0 {
+        return rows.iter().map(|&x| x as f32).collect();
+    }
+    let f = rows.len() / width;
+    let sig = hks::heat_kernel_signature(&spectrum.vectors, &spectrum.values, f, h);
+    rows.chunks_exact(width)
+        .zip(sig.chunks_exact(h))
+        .flat_map(|(row, s)| row.iter().chain(s))
+        .map(|&x| x as f32)
+        .collect()
 }

@@ -105,7 +105,7 @@ impl Config {
             (
                 "in_dim",
                 self.in_dim,
-                crate::features::feature_width(MAX_EIGENVECTORS),
+                crate::features::feature_width(MAX_EIGENVECTORS, MAX_HKS),
             ),
             ("num_classes", self.num_classes, MAX_CLASSES),
             ("d_t", self.d_t, MAX_WIDTH),

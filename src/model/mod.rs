@@ -114,7 +114,7 @@ impl MeT {
         let d = batch.features.dim(2)?;
         if d != self.cfg.in_dim {
             return Err(Error::Msg(format!(
-                "features have {d} columns but the model expects in_dim = {} (12 + eigenvectors)",
+                "features have {d} columns but the model expects in_dim = {} (12 + eigenvectors + hks)",
                 self.cfg.in_dim
             )));
         }

@@ -29,6 +29,11 @@ pub struct PrepArgs {
     /// E, the number of Laplacian eigenvectors per face.
     #[arg(long, default_value_t = PrepSettings::default().eigenvectors)]
     pub eigenvectors: usize,
+    /// H: also give every face its heat kernel signature at H time scales (columns after the
+    /// eigenvectors; 0: none, DESIGN.md's rows). Unchanged when a body bends (other poses),
+    /// unlike coordinates; needs --eigenvectors >= 1, whose eigenpairs it sums over.
+    #[arg(long, default_value_t = PrepSettings::default().hks, value_name = "H")]
+    pub hks: usize,
     /// Lambda: a mesh with V vertices gets round(V / lambda) Ward clusters.
     #[arg(long, default_value_t = PrepSettings::default().lambda)]
     pub lambda: f64,
@@ -48,6 +53,7 @@ impl PrepArgs {
             pad_to: self.max_faces,
             eigenvectors: self.eigenvectors,
             lambda: self.lambda,
+            hks: self.hks,
         }
     }
 }

@@ -158,7 +158,7 @@ fn assemble(
 ) -> std::result::Result<Bundle, String> {
     let nf = mesh.faces.len();
     let n = settings.pad_to;
-    let d = crate::features::feature_width(settings.eigenvectors);
+    let d = crate::features::feature_width(settings.eigenvectors, settings.hks);
     if nf > n {
         return Err(format!("{nf} faces do not fit the padded size {n}"));
     }
@@ -204,6 +204,7 @@ fn assemble(
             num_clusters: f.num_clusters,
             eigenvectors: settings.eigenvectors,
             lambda: settings.lambda,
+            hks: settings.hks,
         },
         n,
         k,

@@ -15,6 +15,9 @@ pub struct PrepSettings {
     pub pad_to: usize,
     pub eigenvectors: usize,
     pub lambda: f64,
+    /// H heat-kernel-signature columns after the eigenvectors (0: none; older settings lack it).
+    #[serde(default)]
+    pub hks: usize,
 }
 
 impl Default for PrepSettings {
@@ -25,6 +28,7 @@ impl Default for PrepSettings {
             pad_to: 2412,
             eigenvectors: 16,
             lambda: 8.0,
+            hks: 0,
         }
     }
 }
@@ -56,7 +60,7 @@ impl PrepSettings {
     /// Refuse sizes beyond [`crate::limits`], each named by its `met prep` flag (a model's
     /// config.json holds the same settings: they are checked before anything is allocated).
     pub fn check_limits(&self) -> Result<()> {
-        use crate::limits::{MAX_EIGENVECTORS, MAX_FACES, MAX_VERTICES};
+        use crate::limits::{MAX_EIGENVECTORS, MAX_FACES, MAX_HKS, MAX_VERTICES};
         let over = |flag: &str, v: usize, max: usize| {
             Err(Error::invalid(format!(
                 "{flag} {v} is over the limit of {max}"
@@ -74,6 +78,14 @@ impl PrepSettings {
         if self.eigenvectors > MAX_EIGENVECTORS {
             return over("--eigenvectors", self.eigenvectors, MAX_EIGENVECTORS);
         }
+        if self.hks > MAX_HKS {
+            return over("--hks", self.hks, MAX_HKS);
+        }
+        if self.hks > 0 && self.eigenvectors == 0 {
+            return Err(Error::invalid(
+                "--hks needs eigenvectors to sum over (--eigenvectors 0 given)",
+            ));
+        }
         Ok(())
     }
 
@@ -81,6 +93,7 @@ impl PrepSettings {
         FeatureSettings {
             eigenvectors: self.eigenvectors,
             lambda: self.lambda,
+            hks: self.hks,
         }
     }
 }

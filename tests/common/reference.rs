@@ -77,6 +77,7 @@ pub fn reference_bundle(name: &str, pad: usize) -> Bundle {
             num_clusters: renumber.len(),
             eigenvectors: d - 12,
             lambda: 8.0,
+            hks: 0,
         },
         n,
         k,

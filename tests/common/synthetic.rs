@@ -111,6 +111,7 @@ pub fn grid_bundle(split: &str, stem: &str, w: usize, h: usize, phase: f32, shif
             num_clusters: m,
             eigenvectors: E,
             lambda: 8.0,
+            hks: 0,
         },
         n: PAD,
         k,
