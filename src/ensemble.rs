@@ -10,6 +10,8 @@
 //! ```
 //! Members are plain model directories inside it (no nesting); they must share classes and
 //! prep settings and take the same bundles, so one prepared mesh runs through all of them.
+//! The one difference allowed is `--hks`: the ensemble is prepared with the most signature
+//! columns any member reads, and a member with fewer reads the columns before them.
 
 use crate::checkpoint::{self, LoadedModel, ModelInfo};
 use crate::error::{Error, Result};
@@ -115,8 +117,9 @@ pub fn load(path: &Path, device: &Device) -> Result<LoadedModel> {
 }
 
 /// One model of `members` (at least one), averaging their class probabilities: the first
-/// member's config, with `class_area` the members' mean. Refuses members that differ in
-/// classes, prep settings or the bundles they take (`path` names the ensemble in errors).
+/// member's config, with `class_area` the members' mean, and the prep settings and `in_dim`
+/// of the member with the most `--hks` columns. Refuses members that differ in classes, prep
+/// settings (but for `hks`) or the bundles they take (`path` names the ensemble in errors).
 pub fn combine(members: Vec<LoadedModel>, path: &Path, origin: String) -> Result<LoadedModel> {
     let mut members = members.into_iter();
     let Some(first) = members.next() else {
@@ -140,6 +143,10 @@ pub fn combine(members: Vec<LoadedModel>, path: &Path, origin: String) -> Result
             .zip(m.info.class_area.as_ref())
             .map(|(s, o)| s.iter().zip(o).map(|(a, b)| a + b).collect());
         summed += 1.0;
+        if m.info.prep.hks > info.prep.hks {
+            info.prep = m.info.prep;
+            info.model.in_dim = m.info.model.in_dim;
+        }
         models.extend(m.members);
     }
     info.class_area = shares.map(|s| s.iter().map(|x| x / summed).collect());
@@ -159,11 +166,13 @@ fn check_compatible(a: &ModelInfo, b: &ModelInfo) -> std::result::Result<(), Str
             a.classes.join(", ")
         ));
     }
-    if a.prep != b.prep {
+    let but_hks = |i: &ModelInfo| crate::prep::PrepSettings { hks: 0, ..i.prep };
+    if but_hks(a) != but_hks(b) {
         return Err("other prep settings (config.json `prep`)".into());
     }
     let (x, y) = (&a.model, &b.model);
-    if (x.in_dim, x.max_clusters) != (y.in_dim, y.max_clusters) {
+    // The same columns but for the signature's (in_dim - hks, without underflow).
+    if x.in_dim + b.prep.hks != y.in_dim + a.prep.hks || x.max_clusters != y.max_clusters {
         return Err(format!(
             "in_dim {} and max_clusters {} against {} and {}",
             y.in_dim, y.max_clusters, x.in_dim, x.max_clusters
@@ -302,6 +311,90 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("is a model directory already"), "{e}");
+    }
+
+    /// A member prepared with `--hks 1` beside one without: the ensemble takes bundles with
+    /// the signature column, and the other member reads the columns before it.
+    #[test]
+    fn a_member_without_the_signature_columns_reads_the_columns_before_them() {
+        let tmp = tempfile::tempdir().unwrap();
+        let (a, b, out) = (
+            tmp.path().join("a"),
+            tmp.path().join("b"),
+            tmp.path().join("ens"),
+        );
+        let prep = PrepSettings {
+            eigenvectors: 2,
+            ..PrepSettings::default()
+        };
+        let with_hks = PrepSettings { hks: 1, ..prep };
+        for (dir, prep, offset) in [(&a, prep, 0.0), (&b, with_hks, 0.1)] {
+            let width = crate::features::feature_width(prep.eigenvectors, prep.hks);
+            let mut info = ModelInfo::new(
+                Config::small(width, 2),
+                prep,
+                vec!["x".into(), "y".into()],
+                Attention::Dense,
+            );
+            info.model.layers = 1;
+            checkpoint::testing::write_offset_model(dir, &info, offset);
+        }
+        write(&[a.clone(), b.clone()], &out).unwrap();
+        let dev = Device::Cpu;
+        let ensemble = load(&out, &dev).unwrap();
+        assert_eq!(
+            (ensemble.info.prep.hks, ensemble.info.model.in_dim),
+            (1, 15)
+        );
+        // The strip with a signature column, and without it.
+        let plain = crate::bundle::tests::strip_bundle();
+        let mut signed = plain.clone();
+        signed.meta.hks = 1;
+        signed.features = plain
+            .features
+            .chunks_exact(14)
+            .enumerate()
+            .flat_map(|(i, row)| {
+                let h = if i < plain.meta.num_faces {
+                    0.3 + i as f32
+                } else {
+                    0.0
+                };
+                row.iter().copied().chain([h])
+            })
+            .collect();
+        let probs = |m: &LoadedModel, bundle: &crate::bundle::Bundle| -> Vec<Vec<f32>> {
+            let logits =
+                crate::eval::chunk_logits(&m.members, &[bundle], Attention::Dense, 1, &dev)
+                    .unwrap();
+            let p = candle_nn::ops::softmax_last_dim(&logits).unwrap();
+            p.squeeze(0).unwrap().to_vec2().unwrap()
+        };
+        let pa = probs(&checkpoint::load(&a, &dev).unwrap(), &plain);
+        let pb = probs(&checkpoint::load(&b, &dev).unwrap(), &signed);
+        for ((e, x), y) in probs(&ensemble, &signed).iter().zip(&pa).zip(&pb) {
+            for ((e, x), y) in e.iter().zip(x).zip(y) {
+                assert!((e - (x + y) / 2.0).abs() < 1e-6, "{e} vs mean of {x}, {y}");
+            }
+        }
+        // Other eigenvectors are still refused.
+        let c = tmp.path().join("c");
+        let other = PrepSettings {
+            eigenvectors: 3,
+            ..prep
+        };
+        let mut info = ModelInfo::new(
+            Config::small(15, 2),
+            other,
+            vec!["x".into(), "y".into()],
+            Attention::Dense,
+        );
+        info.model.layers = 1;
+        checkpoint::testing::write_offset_model(&c, &info, 0.0);
+        let e = write(&[a, c], &tmp.path().join("ens2"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("other prep settings"), "{e}");
     }
 
     #[test]

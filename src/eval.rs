@@ -497,7 +497,13 @@ pub fn chunk_logits(
             Batch::from_bundles(&refs, device)?
         };
         for model in members {
-            let logits = model.forward(&input, attention, false)?;
+            // An ensemble's member prepared without --hks reads the columns before them.
+            let width = model.config().in_dim;
+            let logits = if width == input.features.dim(2)? {
+                model.forward(&input, attention, false)?
+            } else {
+                model.forward(&input.with_feature_width(width)?, attention, false)?
+            };
             let p = candle_nn::ops::softmax_last_dim(&logits.detach())?;
             sum = Some(match sum {
                 None => p,

@@ -10,8 +10,9 @@ use std::sync::Arc;
 
 /// A batch of B bundles, all padded to the same N: the features on the device, the graph on
 /// the host (checked once here; the attention structure of either path is built from it).
+#[derive(Clone)]
 pub struct Batch {
-    /// features: [B, N, 12 + E]
+    /// features: [B, N, 12 + E + H]
     pub features: Tensor,
     /// valid: [B, N] f32, 1 for real faces
     pub valid: Tensor,
@@ -25,6 +26,25 @@ fn msg<T>(m: String) -> Result<T> {
 }
 
 impl Batch {
+    /// The same batch with only its first `width` feature columns: the input of an ensemble
+    /// member prepared without the heat-kernel-signature columns (the last ones) that another
+    /// member reads.
+    pub fn with_feature_width(&self, width: usize) -> Result<Self> {
+        let d = self.features.dim(2)?;
+        if width == d {
+            return Ok(self.clone());
+        }
+        if width > d {
+            return msg(format!(
+                "a model reads {width} feature columns, the batch has {d}"
+            ));
+        }
+        Ok(Self {
+            features: self.features.narrow(2, 0, width)?.contiguous()?,
+            ..self.clone()
+        })
+    }
+
     /// Stack bundles (same N and feature width; K may differ, narrower tables are -1 padded).
     /// Refuses, naming the bundle's source, tables whose sizes or indices do not fit.
     pub fn from_bundles(bundles: &[&Bundle], device: &Device) -> Result<Self> {
@@ -83,6 +103,7 @@ impl Batch {
 
 /// The graph of a batch on the host, checked: real faces are a prefix of each mesh, neighbours
 /// are -1 or real faces, cluster ids of real faces are >= 0.
+#[derive(Clone)]
 pub(crate) struct Structure {
     pub b: usize,
     pub n: usize,
