@@ -479,7 +479,7 @@ pub fn chunk_logits(
 ) -> Result<candle_core::Tensor> {
     if let ([model], 0 | 1) = (members, headings) {
         let input = Batch::from_bundles(chunk, device)?;
-        return Ok(model.forward(&input, attention, false)?.detach());
+        return Ok(member_forward(model, &input, attention)?.detach());
     }
     let mut sum: Option<candle_core::Tensor> = None;
     let headings = headings.max(1);
@@ -497,13 +497,7 @@ pub fn chunk_logits(
             Batch::from_bundles(&refs, device)?
         };
         for model in members {
-            // An ensemble's member prepared without --hks reads the columns before them.
-            let width = model.config().in_dim;
-            let logits = if width == input.features.dim(2)? {
-                model.forward(&input, attention, false)?
-            } else {
-                model.forward(&input.with_feature_width(width)?, attention, false)?
-            };
+            let logits = member_forward(model, &input, attention)?;
             let p = candle_nn::ops::softmax_last_dim(&logits.detach())?;
             sum = Some(match sum {
                 None => p,
@@ -517,6 +511,16 @@ pub fn chunk_logits(
         .affine(1.0 / passes as f64, 0.0)?;
     // A probability that underflowed to 0 would give an infinite loss.
     Ok(mean.maximum(1e-30f64)?.log()?)
+}
+
+/// logits: [B, N, C] of one model in eval mode. An ensemble's member prepared without --hks
+/// reads the columns before the signature's (the bundles carry the most any member reads).
+fn member_forward(model: &MeT, input: &Batch, attention: Attention) -> Result<candle_core::Tensor> {
+    let width = model.config().in_dim;
+    if width == input.features.dim(2)? {
+        return Ok(model.forward(input, attention, false)?);
+    }
+    Ok(model.forward(&input.with_feature_width(width)?, attention, false)?)
 }
 
 /// logits: [B, N, C] of `chunk`, as the log of its class probabilities smoothed over each

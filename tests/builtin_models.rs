@@ -60,9 +60,12 @@ fn prep(set: &str, dir: &Path) -> PathBuf {
         .expect("a built-in set")
         .0;
     let info = met::builtin::find(name).unwrap().info().unwrap();
-    let e = info.prep.eigenvectors.to_string();
+    let (e, h) = (
+        info.prep.eigenvectors.to_string(),
+        info.prep.hks.to_string(),
+    );
     let (src, out_s) = (src.to_str().unwrap(), out.to_str().unwrap());
-    ok(&["prep", src, "-o", out_s, "--eigenvectors", &e]);
+    ok(&["prep", src, "-o", out_s, "--eigenvectors", &e, "--hks", &h]);
     out
 }
 
