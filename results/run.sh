@@ -353,6 +353,38 @@ target/release/examples/make_ensemble --out "$WORK/runs/human_seg_wide/ensemble"
 #   "$MET" eval --model human --data "$WORK/prep/human_e32" --turn        # 82.60%
 #   "$MET" eval --model human --data "$WORK/prep/human_e32" --turn any    # 82.47% (axes: 68.95%)
 #
+# HEAT KERNEL SIGNATURE (met at d989cc0, -j 1, two runs side by side, ~45-80 s an epoch, on an
+# AMD EPYC without AVX-512): `met prep --hks 16` adds each face's heat kernel signature at 16
+# time scales (src/features/hks.rs), which depends on the connectivity alone: a body sitting
+# has the signature of the same body standing. The seed-0 and seed-1 recipes above on it, on
+# val_adobe, against their replicas without it (trained at 3661fe7 on the same CPU, below):
+# as trained, 84-87% at every epoch from 5 on, against 58-81% (mean of epochs 30-43: 86.17%
+# against 78.67%; seed 1, 30-38: 86.65% against 78.40%). With the shipped flags, and with
+# every mesh turned to a random axis (--turn axes) or by a uniform rotation (--turn any):
+# seed 0 alone 85.99 / 85.99 / 86.38; in the trio in place of seed 0 87.31 / 87.29 / 86.97; in
+# place of both small members 87.91 / 87.89 / 87.65, against 83.13 / 83.08 / 82.78 for the
+# trio without it. The rule, fixed first: the best mean of the three that beats the trio's by
+# 0.3 points; so the built-in is the wider member with both small recipes on HKS data.
+# Every figure, the rules, and --tilt 30 (stopped at epoch 17, 5-10 points below at every
+# epoch from 4 on): results/human_seg/hks_validation.txt.
+"$MET" prep "$yup" -o "$WORK/prep/human_e32_h16" --eigenvectors 32 --hks 16
+target/release/examples/split_family --data "$WORK/prep/human_e32_h16" --out "$WORK/prep/human_e32_h16_fd" \
+  --prefix adobe__ --name val_adobe
+e32hfd=(--data "$WORK/prep/human_e32_h16_fd" --val-split val_adobe "${e32[@]}")
+"$MET" train "${e32hfd[@]}" "${base[@]}" --stop-at 43 --out "$WORK/runs/human_e32h16_fd_s0"
+"$MET" train "${e32hfd[@]}" "${base1[@]}" --stop-at 38 --out "$WORK/runs/human_e32h16_fd_s1"
+target/release/examples/make_ensemble --out "$WORK/runs/human_e32h16_fd_trio" \
+  "$WORK/runs/human_e32_fd_wide/epochs/049" "$WORK/runs/human_e32h16_fd_s0/last" "$WORK/runs/human_e32h16_fd_s1/last"
+#   (scored as the PRINCIPAL AXES loop above, with --data "$WORK/prep/human_e32_h16_fd"; the
+#   wider member reads the 44 columns before the signature's)
+#   "$MET" train "${e32fd[@]/--keep-epochs}" "${base[@]}" --tilt 30 --stop-at 43 --out "$WORK/runs/human_e32_fd_s0_tilt30"   (stopped at 17)
+# trained on every training person (met at d989cc0, side by side), with the shipped wider member:
+"$MET" train --data "$WORK/prep/human_e32_h16" "${base[@]}" "${e32[@]}" --stop-at 43 --out "$WORK/runs/human_seg_e32h16"
+"$MET" train --data "$WORK/prep/human_e32_h16" "${base1[@]}" "${e32[@]}" --stop-at 38 --out "$WORK/runs/human_seg_e32h16_s1"
+target/release/examples/make_ensemble --out "$WORK/runs/human_seg_hks/ensemble" \
+  "$WORK/runs/human_seg_wide/last" "$WORK/runs/human_seg_e32h16/last" "$WORK/runs/human_seg_e32h16_s1/last"
+cp "$WORK/runs/human_seg_wide/metrics.jsonl" "$WORK/runs/human_seg_hks/metrics.jsonl"   # member 0's, for export.sh
+#
 # SMOOTHING (met at 22191d0, chosen with the human pair of 16 eigenvectors, the built-in then;
 # the 32-eigenvector pair above gains as much, 84.33% -> 85.45%): the class probabilities smoothed over
 # each mesh before the labels are read off (`--smooth K`, `--smooth-crease S`), on validation
@@ -379,12 +411,12 @@ SMOOTH=64 SMOOTH_CREASE=0.1 results/export.sh coseg_aliens aliens "COSEG tele-al
 # --headings): labels that do not depend on heading. On the old validation split, with the
 # epoch-78 model and --up auto: 94.25% against 94.21% with 1 heading and 94.24% with 8; on
 # val_adobe (above) 0.09 points lower than 1 heading.
-RUN=human_seg_wide PREP=human_e32 CHECKPOINT=ensemble UP=auto HEADINGS=4 UP_SCORE=shares SMOOTH=8 \
+RUN=human_seg_hks PREP=human_e32_h16 CHECKPOINT=ensemble UP=auto HEADINGS=4 UP_SCORE=shares SMOOTH=8 \
   PRESET="small (one member d_t 192, d_p 384)" results/export.sh human_seg human \
-  "Human bodies (Maron et al. 2017): eight parts; the mean of three models" \
+  "Human bodies (Maron et al. 2017): eight parts; the mean of three models, two with heat kernel signatures" \
   "head,hand,lower arm,upper arm,torso,upper leg,lower leg,foot" 49 "see results/run.sh (human_seg)" "$WORK"
-cp "$WORK/runs/human_seg_e32/metrics.jsonl" results/human_seg/metrics_member1.jsonl
-cp "$WORK/runs/human_seg_e32_s1/metrics.jsonl" results/human_seg/metrics_member2.jsonl
+cp "$WORK/runs/human_seg_e32h16/metrics.jsonl" results/human_seg/metrics_member1.jsonl
+cp "$WORK/runs/human_seg_e32h16_s1/metrics.jsonl" results/human_seg/metrics_member2.jsonl
 # The f32 weights of member 1, which tests/builtin_models.rs holds its f16 copy to (the 40 MB
 # budget has room for one small member in f32, not the ensemble's three):
-rm -rf results/human_seg/f32_member1 && cp -r "$WORK/runs/human_seg_e32/last" results/human_seg/f32_member1
+rm -rf results/human_seg/f32_member1 && cp -r "$WORK/runs/human_seg_e32h16/last" results/human_seg/f32_member1
