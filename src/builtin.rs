@@ -135,12 +135,18 @@ impl Builtin {
         format!("built-in model `{}`", self.name)
     }
 
-    /// The config of the model (of an ensemble: of its first member, whose classes all share).
+    /// The config of the model (of an ensemble: of its first member, whose classes all share,
+    /// with the prep settings of the member that reads the most columns, as
+    /// [`crate::ensemble::combine`] gives it).
     pub fn info(&self) -> Result<ModelInfo> {
-        match self.members.first() {
-            Some(m) => m.info(),
-            None => Err(Error::invalid(format!("{}: no model", self.origin()))),
+        let Some(first) = self.members.first() else {
+            return Err(Error::invalid(format!("{}: no model", self.origin())));
+        };
+        let mut info = first.info()?;
+        for m in &self.members[1..] {
+            crate::ensemble::take_widest_prep(&mut info, &m.info()?);
         }
+        Ok(info)
     }
 
     pub fn card(&self) -> Result<Card> {

@@ -143,10 +143,7 @@ pub fn combine(members: Vec<LoadedModel>, path: &Path, origin: String) -> Result
             .zip(m.info.class_area.as_ref())
             .map(|(s, o)| s.iter().zip(o).map(|(a, b)| a + b).collect());
         summed += 1.0;
-        if m.info.prep.hks > info.prep.hks {
-            info.prep = m.info.prep;
-            info.model.in_dim = m.info.model.in_dim;
-        }
+        take_widest_prep(&mut info, &m.info);
         models.extend(m.members);
     }
     info.class_area = shares.map(|s| s.iter().map(|x| x / summed).collect());
@@ -155,6 +152,15 @@ pub fn combine(members: Vec<LoadedModel>, path: &Path, origin: String) -> Result
         members: models,
         origin,
     })
+}
+
+/// Give `info` (an ensemble's) the prep settings and `in_dim` of `member` where it reads more
+/// `--hks` columns: the ensemble's bundles carry the most any member reads.
+pub fn take_widest_prep(info: &mut ModelInfo, member: &ModelInfo) {
+    if member.prep.hks > info.prep.hks {
+        info.prep = member.prep;
+        info.model.in_dim = member.model.in_dim;
+    }
 }
 
 /// Why model `b` cannot run beside `a` on the same prepared meshes (Ok when it can).
