@@ -385,6 +385,15 @@ target/release/examples/make_ensemble --out "$WORK/runs/human_seg_hks/ensemble" 
   "$WORK/runs/human_seg_wide/last" "$WORK/runs/human_seg_e32h16/last" "$WORK/runs/human_seg_e32h16_s1/last"
 cp "$WORK/runs/human_seg_wide/metrics.jsonl" "$WORK/runs/human_seg_hks/metrics.jsonl"   # member 0's, for export.sh
 #
+# HEAT KERNEL SIGNATURE on aliens (met at d989cc0, -j 1, beside the human runs, ~20-30 s an
+# epoch), not chosen: the shipped recipe on data prepared with --hks 16, 100 epochs (150
+# shipped), the same 10 validation meshes (the built-in scores 98.77% / 97.67% unsmoothed on
+# them, as shipped): best 96.53% (epoch 54), 97.39% with --smooth 64 --smooth-crease 0.1,
+# against 98.77% (the rule: 0.3 points above). The same on vases was stopped at epoch 15.
+#   "$MET" prep "$DATA/coseg_aliens" -o "$WORK/prep/coseg_aliens_h16" --hks 16
+#   "$MET" train --data "$WORK/prep/coseg_aliens_h16" --out "$WORK/runs/coseg_aliens_h16" "${base[@]}" \
+#     --rotate up --stretch 0.15 --epochs 100 -j 1
+#
 # SMOOTHING (met at 22191d0, chosen with the human pair of 16 eigenvectors, the built-in then;
 # the 32-eigenvector pair above gains as much, 84.33% -> 85.45%): the class probabilities smoothed over
 # each mesh before the labels are read off (`--smooth K`, `--smooth-crease S`), on validation
