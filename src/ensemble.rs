@@ -266,11 +266,29 @@ mod tests {
         checkpoint::testing::write_offset_model(dir, &info, offset);
     }
 
+    /// A one-layer model directory at `dir` with classes x and y, prepared with `prep` (its
+    /// in_dim follows), its weights the init plus `offset`.
+    fn prep_model_dir(dir: &Path, prep: PrepSettings, offset: f64) {
+        let width = crate::features::feature_width(prep.eigenvectors, prep.hks);
+        let mut info = ModelInfo::new(
+            Config::small(width, 2),
+            prep,
+            vec!["x".into(), "y".into()],
+            Attention::Dense,
+        );
+        info.model.layers = 1;
+        checkpoint::testing::write_offset_model(dir, &info, offset);
+    }
+
     /// probabilities: [faces][classes] of `model` on the strip bundle.
     fn probabilities(model: &LoadedModel) -> Vec<Vec<f32>> {
-        let b = crate::bundle::tests::strip_bundle();
+        probabilities_on(model, &crate::bundle::tests::strip_bundle())
+    }
+
+    /// probabilities: [faces][classes] of `model` on `bundle`.
+    fn probabilities_on(model: &LoadedModel, bundle: &crate::bundle::Bundle) -> Vec<Vec<f32>> {
         let logits =
-            crate::eval::chunk_logits(&model.members, &[&b], Attention::Dense, 1, &Device::Cpu)
+            crate::eval::chunk_logits(&model.members, &[bundle], Attention::Dense, 1, &Device::Cpu)
                 .unwrap();
         candle_nn::ops::softmax_last_dim(&logits)
             .unwrap()
@@ -334,17 +352,8 @@ mod tests {
             ..PrepSettings::default()
         };
         let with_hks = PrepSettings { hks: 1, ..prep };
-        for (dir, prep, offset) in [(&a, prep, 0.0), (&b, with_hks, 0.1)] {
-            let width = crate::features::feature_width(prep.eigenvectors, prep.hks);
-            let mut info = ModelInfo::new(
-                Config::small(width, 2),
-                prep,
-                vec!["x".into(), "y".into()],
-                Attention::Dense,
-            );
-            info.model.layers = 1;
-            checkpoint::testing::write_offset_model(dir, &info, offset);
-        }
+        prep_model_dir(&a, prep, 0.0);
+        prep_model_dir(&b, with_hks, 0.1);
         write(&[a.clone(), b.clone()], &out).unwrap();
         let dev = Device::Cpu;
         let ensemble = load(&out, &dev).unwrap();
@@ -369,16 +378,13 @@ mod tests {
                 row.iter().copied().chain([h])
             })
             .collect();
-        let probs = |m: &LoadedModel, bundle: &crate::bundle::Bundle| -> Vec<Vec<f32>> {
-            let logits =
-                crate::eval::chunk_logits(&m.members, &[bundle], Attention::Dense, 1, &dev)
-                    .unwrap();
-            let p = candle_nn::ops::softmax_last_dim(&logits).unwrap();
-            p.squeeze(0).unwrap().to_vec2().unwrap()
-        };
-        let pa = probs(&checkpoint::load(&a, &dev).unwrap(), &plain);
-        let pb = probs(&checkpoint::load(&b, &dev).unwrap(), &signed);
-        for ((e, x), y) in probs(&ensemble, &signed).iter().zip(&pa).zip(&pb) {
+        let pa = probabilities_on(&checkpoint::load(&a, &dev).unwrap(), &plain);
+        let pb = probabilities_on(&checkpoint::load(&b, &dev).unwrap(), &signed);
+        for ((e, x), y) in probabilities_on(&ensemble, &signed)
+            .iter()
+            .zip(&pa)
+            .zip(&pb)
+        {
             for ((e, x), y) in e.iter().zip(x).zip(y) {
                 assert!((e - (x + y) / 2.0).abs() < 1e-6, "{e} vs mean of {x}, {y}");
             }
@@ -389,14 +395,7 @@ mod tests {
             eigenvectors: 3,
             ..prep
         };
-        let mut info = ModelInfo::new(
-            Config::small(15, 2),
-            other,
-            vec!["x".into(), "y".into()],
-            Attention::Dense,
-        );
-        info.model.layers = 1;
-        checkpoint::testing::write_offset_model(&c, &info, 0.0);
+        prep_model_dir(&c, other, 0.0);
         let e = write(&[a, c], &tmp.path().join("ens2"))
             .unwrap_err()
             .to_string();

@@ -171,34 +171,33 @@ impl TrainArgs {
     }
 }
 
-/// `--stretch`: a factor range that keeps every axis's scale positive.
-fn parse_stretch(s: &str) -> std::result::Result<f32, String> {
+/// A number for a flag, if `allowed` holds for it; else `hint` names the range.
+fn parse_in(
+    s: &str,
+    allowed: impl std::ops::RangeBounds<f32>,
+    hint: &str,
+) -> std::result::Result<f32, String> {
     let v: f32 = s.parse().map_err(|e| format!("{e}"))?;
-    if (0.0..0.9).contains(&v) {
+    if allowed.contains(&v) {
         Ok(v)
     } else {
-        Err(format!("{v}: give 0 (none) to below 0.9"))
+        Err(format!("{v}: give {hint}"))
     }
+}
+
+/// `--stretch`: a factor range that keeps every axis's scale positive.
+fn parse_stretch(s: &str) -> std::result::Result<f32, String> {
+    parse_in(s, 0.0..0.9, "0 (none) to below 0.9")
 }
 
 /// `--warp`: a strain that keeps the map one-to-one.
 fn parse_warp(s: &str) -> std::result::Result<f32, String> {
-    let v: f32 = s.parse().map_err(|e| format!("{e}"))?;
-    if (0.0..=0.3).contains(&v) {
-        Ok(v)
-    } else {
-        Err(format!("{v}: give 0 (none) to 0.3"))
-    }
+    parse_in(s, 0.0..=0.3, "0 (none) to 0.3")
 }
 
 /// `--tilt`: degrees off the up axis, at most a right angle.
 fn parse_tilt(s: &str) -> std::result::Result<f32, String> {
-    let v: f32 = s.parse().map_err(|e| format!("{e}"))?;
-    if (0.0..=90.0).contains(&v) {
-        Ok(v)
-    } else {
-        Err(format!("{v}: give 0 (none) to 90 degrees"))
-    }
+    parse_in(s, 0.0..=90.0, "0 (none) to 90 degrees")
 }
 
 const DEFAULT_EPOCHS: usize = 100;
