@@ -389,10 +389,15 @@ cp "$WORK/runs/human_seg_wide/metrics.jsonl" "$WORK/runs/human_seg_hks/metrics.j
 # epoch), not chosen: the shipped recipe on data prepared with --hks 16, 100 epochs (150
 # shipped), the same 10 validation meshes (the built-in scores 98.77% / 97.67% unsmoothed on
 # them, as shipped): best 96.53% (epoch 54), 97.39% with --smooth 64 --smooth-crease 0.1,
-# against 98.77% (the rule: 0.3 points above). The same on vases was stopped at epoch 15.
-#   "$MET" prep "$DATA/coseg_aliens" -o "$WORK/prep/coseg_aliens_h16" --hks 16
-#   "$MET" train --data "$WORK/prep/coseg_aliens_h16" --out "$WORK/runs/coseg_aliens_h16" "${base[@]}" \
-#     --rotate up --stretch 0.15 --epochs 100 -j 1
+# against 98.77% (the rule: 0.3 points above). Vases the same way (stopped at epoch 15, then
+# resumed to 100 with met at d952aee, beside the human runs, ~35 s an epoch; the same 15
+# validation meshes, on which the built-in scores its 95.94%): best 95.58% (epoch 34), last
+# 95.28%, against 95.94% + 0.3. Not chosen either.
+#   for set in coseg_aliens coseg_vases; do
+#     "$MET" prep "$DATA/$set" -o "$WORK/prep/${set}_h16" --hks 16
+#     "$MET" train --data "$WORK/prep/${set}_h16" --out "$WORK/runs/${set}_h16" "${base[@]}" \
+#       --rotate up --stretch 0.15 --epochs 100 -j 1
+#   done
 #
 # SMOOTHING (met at 22191d0, chosen with the human pair of 16 eigenvectors, the built-in then;
 # the 32-eigenvector pair above gains as much, 84.33% -> 85.45%): the class probabilities smoothed over
