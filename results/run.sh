@@ -385,6 +385,18 @@ target/release/examples/make_ensemble --out "$WORK/runs/human_seg_hks/ensemble" 
   "$WORK/runs/human_seg_wide/last" "$WORK/runs/human_seg_e32h16/last" "$WORK/runs/human_seg_e32h16_s1/last"
 cp "$WORK/runs/human_seg_wide/metrics.jsonl" "$WORK/runs/human_seg_hks/metrics.jsonl"   # member 0's, for export.sh
 #
+# THE WIDER MEMBER ON HKS DATA (met at d952aee, -j 1, side by side, ~70-110 s an epoch), not
+# chosen: the wider recipe above on human_e32_h16_fd (val_adobe) and human_e32_h16, stopped at
+# 49 as shipped. As trained it beats its replica without the signature (val_adobe, mean of
+# epochs 30-49: see results/human_seg/hks_validation.txt), but in the trio in place of the
+# wider replica the shipped flags give 84.31 / 84.32 / 84.42 against C3's 87.91 / 87.89 / 87.65
+# (the rule: 0.3 points above): --up auto stood 6 of the 41 people on a wrong axis.
+#   wideh=(--rotate up --stretch 0.15 --epochs 100 -j 1 "${wide[@]}" --stop-at 49)
+#   "$MET" train "${e32hfd[@]:0:4}" "${wideh[@]}" "${base[@]}" --out "$WORK/runs/human_wide_h16_fd"
+#   "$MET" train --data "$WORK/prep/human_e32_h16" "${wideh[@]}" "${base[@]}" --out "$WORK/runs/human_seg_wide_h16"
+#   target/release/examples/make_ensemble --out "$WORK/runs/human_wide_h16_trio" \
+#     "$WORK/runs/human_wide_h16_fd/last" "$WORK/runs/human_e32h16_fd_s0/last" "$WORK/runs/human_e32h16_fd_s1/last"
+#
 # HEAT KERNEL SIGNATURE on aliens (met at d989cc0, -j 1, beside the human runs, ~20-30 s an
 # epoch), not chosen: the shipped recipe on data prepared with --hks 16, 100 epochs (150
 # shipped), the same 10 validation meshes (the built-in scores 98.77% / 97.67% unsmoothed on
