@@ -1,6 +1,7 @@
 //! `met train` flags that a run keeps: --stop-at ends a run early as an interruption would,
 //! --keep-epochs keeps each epoch's model, and --resume continues with the run's own batch
-//! size, micro-batch, lr, schedule, augmentation and epoch count unless a flag overrides them.
+//! size, micro-batch, lr and epoch count unless a flag overrides them, and with its own seed,
+//! schedule and augmentation (a flag asking for others is refused).
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -80,6 +81,30 @@ fn stop_at_then_resume_keeps_the_runs_settings() {
     assert_eq!(s["augment"]["rotate"], "axes");
     assert_eq!(s["augment"]["translate"], 0.0);
     assert_eq!(s["epochs"], 3);
+
+    // Flags asking for another seed, schedule or augmentation are refused, not ignored.
+    for (flags, what) in [
+        (&["--rotate", "up"][..], "augmentation"),
+        (
+            &["--rotate", "axes", "--stretch", "0.1"][..],
+            "augmentation",
+        ),
+        (&["--no-augment"][..], "augmentation"),
+        (&["--seed", "3"][..], "seed"),
+    ] {
+        let o = Command::new(MET)
+            .args(["train", "--data", d, "--out", r, "--resume"])
+            .args(flags)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(1), "{flags:?}: {err}");
+        assert!(
+            err.trim().lines().count() == 1 && err.contains(&format!("run's own {what}")),
+            "{flags:?}: {err}"
+        );
+    }
+    assert_eq!(state(&run)["epoch"], 1, "a refused resume trained");
 
     // No --epochs: the run's 3, not the default 100 (which would also stretch its schedule).
     met(&[
@@ -204,6 +229,14 @@ fn val_split_validates_on_that_split_and_resume_keeps_it() {
     );
     let mut resume = common.to_vec();
     resume.push("--resume");
+    let mut cosine = resume.clone();
+    cosine.extend(["--schedule", "cosine"]);
+    let o = Command::new(MET).args(&cosine).output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("run's own --schedule (constant)"), "{err}");
+    // The run's own augmentation flags again are accepted.
+    resume.extend(["--warp", "0.1", "--tilt", "20"]);
     met(&resume);
     let s2 = state(&run);
     assert_eq!(s2["epoch"], 2);

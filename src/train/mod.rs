@@ -90,7 +90,8 @@ pub struct TrainArgs {
     /// Where to compute.
     #[arg(long, value_enum, default_value_t)]
     pub device: DeviceArg,
-    /// Continue the run in --out from its `last/` checkpoint (model and optimiser state).
+    /// Continue the run in --out from its `last/` checkpoint (model and optimiser state). The
+    /// run keeps its seed, schedule and augmentation: flags asking for others are refused.
     #[arg(long)]
     pub resume: bool,
     /// Attention implementation for training [default: compact; with --resume: the run's].
@@ -109,9 +110,9 @@ pub struct TrainArgs {
     #[arg(long)]
     pub no_augment: bool,
     /// Random rotation of each training mesh: none, about the up axis (y), a random signed
-    /// coordinate axis as up plus a heading (axes), or uniform SO(3).
-    #[arg(long, value_enum, default_value_t)]
-    pub rotate: Rotation,
+    /// coordinate axis as up plus a heading (axes), or uniform SO(3) [default: up].
+    #[arg(long, value_enum)]
+    pub rotate: Option<Rotation>,
     /// No random isotropic scaling (default: uniform in [0.8, 1.2]).
     #[arg(long)]
     pub no_scale: bool,
@@ -121,24 +122,24 @@ pub struct TrainArgs {
     /// Random anisotropic scaling: each axis scaled by its own factor in [1 - S, 1 + S]
     /// (default 0: none), for data whose shapes come in other proportions than the training
     /// set's (e.g. people of other builds).
-    #[arg(long, default_value_t = 0.0, value_name = "S", value_parser = parse_stretch)]
-    pub stretch: f32,
+    #[arg(long, value_name = "S", value_parser = parse_stretch)]
+    pub stretch: Option<f32>,
     /// Random smooth bending: three plane waves of displacement, each straining the mesh by
     /// at most W (default 0: none), for data whose parts sit otherwise than the training
     /// set's (e.g. people in other poses).
-    #[arg(long, default_value_t = 0.0, value_name = "W", value_parser = parse_warp)]
-    pub warp: f32,
+    #[arg(long, value_name = "W", value_parser = parse_warp)]
+    pub warp: Option<f32>,
     /// Random tilt: the up axis turned to a direction within DEG degrees of it, uniform over
     /// that cap (default 0: none), for data that does not stand exactly on an axis.
-    #[arg(long, default_value_t = 0.0, value_name = "DEG", value_parser = parse_tilt)]
-    pub tilt: f32,
+    #[arg(long, value_name = "DEG", value_parser = parse_tilt)]
+    pub tilt: Option<f32>,
     /// Keep the sign of every eigenvector column (default: each flipped with probability 1/2).
     #[arg(long)]
     pub no_eigen_flip: bool,
     /// Learning-rate schedule: constant, or linear warmup (5% of the steps) then cosine decay
-    /// to 0 at the last step of --epochs.
-    #[arg(long, value_enum, default_value_t)]
-    pub schedule: Schedule,
+    /// to 0 at the last step of --epochs [default: constant].
+    #[arg(long, value_enum)]
+    pub schedule: Option<Schedule>,
     /// Stop after this epoch, as if the run had been interrupted there (the schedule still
     /// runs to --epochs; continue with --resume).
     #[arg(long)]
@@ -158,16 +159,28 @@ impl TrainArgs {
         }
         let d = AugmentSettings::default();
         let s = AugmentSettings {
-            rotate: self.rotate,
+            rotate: self.rotate.unwrap_or_default(),
             min_scale: if self.no_scale { 1.0 } else { d.min_scale },
             max_scale: if self.no_scale { 1.0 } else { d.max_scale },
             translate: if self.no_translate { 0.0 } else { d.translate },
             flip_eigenvectors: !self.no_eigen_flip,
-            stretch: self.stretch,
-            warp: self.warp,
-            tilt: self.tilt,
+            stretch: self.stretch.unwrap_or(0.0),
+            warp: self.warp.unwrap_or(0.0),
+            tilt: self.tilt.unwrap_or(0.0),
         };
         (!s.is_identity()).then_some(s)
+    }
+
+    /// Whether any flag of the augmentation was given (with --resume: must match the run's).
+    fn augment_flags_given(&self) -> bool {
+        self.no_augment
+            || self.no_scale
+            || self.no_translate
+            || self.no_eigen_flip
+            || self.rotate.is_some()
+            || self.stretch.is_some()
+            || self.warp.is_some()
+            || self.tilt.is_some()
     }
 }
 
@@ -254,6 +267,27 @@ fn check_args(args: &TrainArgs) -> Result<()> {
         return Err(Error::invalid(
             "--resume continues with the run's own model config; drop --preset/--config",
         ));
+    }
+    Ok(())
+}
+
+/// With --resume the run keeps its own seed, schedule and augmentation: flags asking for
+/// others are refused, not ignored (training on with other ones would be another run).
+fn refuse_changed_settings(args: &TrainArgs, st: &TrainState) -> Result<()> {
+    let refuse = |what: &str, run: String| {
+        Err(Error::invalid(format!(
+            "--resume continues with the run's own {what} ({run}); drop the flag, or start a new run in another --out"
+        )))
+    };
+    if let Some(seed) = args.seed.filter(|s| *s != st.seed) {
+        return refuse("seed", format!("{}, not {seed}", st.seed));
+    }
+    if args.schedule.is_some_and(|s| s != st.schedule) {
+        return refuse("--schedule", format!("{:?}", st.schedule).to_lowercase());
+    }
+    if args.augment_flags_given() && args.augment_settings() != st.augment {
+        let run = serde_json::to_string(&st.augment).unwrap_or_default();
+        return refuse("augmentation", run);
     }
     Ok(())
 }
@@ -352,6 +386,9 @@ impl<'a> Run<'a> {
         let data = PreparedData::open(&args.data)?;
         let (last_dir, best_dir) = (args.out.join("last"), args.out.join("best"));
         let resumed = resume_state(args, &last_dir, &best_dir)?;
+        if let Some(st) = &resumed {
+            refuse_changed_settings(args, st)?;
+        }
         let val_split = args
             .val_split
             .clone()
@@ -401,7 +438,7 @@ impl<'a> Run<'a> {
             val_idx: Vec::new(),
             validation: Vec::new(),
             augment: args.augment_settings(),
-            schedule: args.schedule,
+            schedule: args.schedule.unwrap_or_default(),
             history: Vec::new(),
             best: None,
             start_epoch: 0,
