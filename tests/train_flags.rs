@@ -21,6 +21,14 @@ fn met(args: &[&str]) {
     );
 }
 
+/// Runs met, which must exit with status 1 (a refusal); returns its stderr.
+fn met_refused(args: &[&str]) -> String {
+    let out = Command::new(MET).args(args).output().expect("run met");
+    let err = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert_eq!(out.status.code(), Some(1), "met {args:?}: {err}");
+    err
+}
+
 fn state(run: &Path) -> serde_json::Value {
     let text = std::fs::read_to_string(run.join("last/state.json")).unwrap();
     serde_json::from_str(&text).unwrap()
@@ -92,13 +100,8 @@ fn stop_at_then_resume_keeps_the_runs_settings() {
         (&["--no-augment"][..], "augmentation"),
         (&["--seed", "3"][..], "seed"),
     ] {
-        let o = Command::new(MET)
-            .args(["train", "--data", d, "--out", r, "--resume"])
-            .args(flags)
-            .output()
-            .unwrap();
-        let err = String::from_utf8_lossy(&o.stderr);
-        assert_eq!(o.status.code(), Some(1), "{flags:?}: {err}");
+        let resume = ["train", "--data", d, "--out", r, "--resume"];
+        let err = met_refused(&[&resume[..], flags].concat());
         assert!(
             err.trim().lines().count() == 1 && err.contains(&format!("run's own {what}")),
             "{flags:?}: {err}"
@@ -134,12 +137,7 @@ fn stop_at_then_resume_keeps_the_runs_settings() {
     old.as_object_mut().unwrap().remove("epochs");
     let path = run.join("last/state.json");
     std::fs::write(&path, serde_json::to_string(&old).unwrap()).unwrap();
-    let o = Command::new(MET)
-        .args(["train", "--data", d, "--out", r, "--resume"])
-        .output()
-        .unwrap();
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(1), "{err}");
+    let err = met_refused(&["train", "--data", d, "--out", r, "--resume"]);
     assert!(
         err.trim().lines().count() == 1
             && err.contains("last/state.json")
@@ -231,9 +229,7 @@ fn val_split_validates_on_that_split_and_resume_keeps_it() {
     resume.push("--resume");
     let mut cosine = resume.clone();
     cosine.extend(["--schedule", "cosine"]);
-    let o = Command::new(MET).args(&cosine).output().unwrap();
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(1), "{err}");
+    let err = met_refused(&cosine);
     assert!(err.contains("run's own --schedule (constant)"), "{err}");
     // The run's own augmentation flags again are accepted.
     resume.extend(["--warp", "0.1", "--tilt", "20"]);

@@ -283,7 +283,9 @@ fn refuse_changed_settings(args: &TrainArgs, st: &TrainState) -> Result<()> {
         return refuse("seed", format!("{}, not {seed}", st.seed));
     }
     if args.schedule.is_some_and(|s| s != st.schedule) {
-        return refuse("--schedule", format!("{:?}", st.schedule).to_lowercase());
+        let name =
+            clap::ValueEnum::to_possible_value(&st.schedule).map(|v| v.get_name().to_owned());
+        return refuse("--schedule", name.unwrap_or_default());
     }
     if args.augment_flags_given() && args.augment_settings() != st.augment {
         let run = serde_json::to_string(&st.augment).unwrap_or_default();
