@@ -416,8 +416,8 @@ cp "$WORK/runs/human_seg_wide/metrics.jsonl" "$WORK/runs/human_seg_hks/metrics.j
 # with --warp 0.1 added, and with --stretch 0.3 instead of 0.15, the same validation meshes
 # (the rule: the best epoch 0.3 points above the built-in with its shipped flags). vases 95.22%
 # (warp) and 95.36% (stretch 0.3) against 95.94%; aliens 98.10% and 98.33% smoothed against
-# 98.77%; chairs 99.24% and 99.29% against 99.11%. Every figure and the rules:
-# results/coseg_augment_validation.txt.
+# 98.77%; chairs 99.24% and 99.29% against 99.11%, and 98.61% with both (-j 2, alone).
+# Every figure and the rules: results/coseg_augment_validation.txt.
 #   for set in coseg_vases coseg_aliens coseg_chairs; do
 #     epochs=150; [ $set = coseg_chairs ] && epochs=80
 #     "$MET" train --data "$WORK/prep/$set" --out "$WORK/runs/${set}_warp" "${base[@]}" \
@@ -425,6 +425,8 @@ cp "$WORK/runs/human_seg_wide/metrics.jsonl" "$WORK/runs/human_seg_hks/metrics.j
 #     "$MET" train --data "$WORK/prep/$set" --out "$WORK/runs/${set}_s30" "${base[@]}" \
 #       --rotate up --stretch 0.3 --epochs $epochs -j 1
 #   done
+#   "$MET" train --data "$WORK/prep/coseg_chairs" --out "$WORK/runs/coseg_chairs_s30w" "${base[@]}" \
+#     --rotate up --stretch 0.3 --warp 0.1 --epochs 80 -j 2
 #
 # SMOOTHING (met at 22191d0, chosen with the human pair of 16 eigenvectors, the built-in then;
 # the 32-eigenvector pair above gains as much, 84.33% -> 85.45%): the class probabilities smoothed over
