@@ -429,17 +429,17 @@ cp "$WORK/runs/human_seg_wide/metrics.jsonl" "$WORK/runs/human_seg_hks/metrics.j
 #     --rotate up --stretch 0.3 --warp 0.1 --epochs 80 -j 2
 #
 # WEIGHT AVERAGING, A HALF-WIDTH MODEL, WEIGHT DECAY 0.1 on the COSEG sets (met at c807c43,
-# -j 1, two runs side by side; chairs -j 2 alone), not chosen: the shipped recipe rerun with --keep-epochs,
-# and the means of its epochs 51-150, 76-150 and 51-100 (chairs 27-80, 41-80, 27-53) scored
-# on the same validation meshes: vases 94.74 / 95.03 / 94.42, aliens (smoothed) 97.96 / 97.85
-# / 98.00, chairs 98.62 / 98.60 / 98.46, each below the rerun's own best epoch (95.27, 98.33,
+# -j 1, two runs side by side; chairs -j 2 alone), not chosen: the shipped recipe rerun with
+# --keep-epochs, and the means of its epochs 51-150, 76-150 and 51-100 (chairs 27-80, 41-80,
+# 27-53) scored on the same validation meshes: vases 94.74 / 95.03 / 94.42, aliens
+# (smoothed) 97.96 / 97.85 / 98.00, chairs 98.62 / 98.60 / 98.46, each below the rerun's own best epoch (95.27, 98.33,
 # 98.73) and the built-in (95.94, 98.77, 99.11). Half the widths (d_t 64, d_p 128): vases
 # 94.43, aliens 97.37. --weight-decay 0.1: vases 94.89, aliens 98.64. Every figure and the
 # rules: results/coseg_swa_validation.txt.
 #   for set in coseg_vases coseg_aliens coseg_chairs; do
 #     epochs=150; [ $set = coseg_chairs ] && epochs=80
 #     "$MET" train --data "$WORK/prep/$set" --out "$WORK/runs/${set}_swa" "${base[@]}" \
-#       --rotate up --stretch 0.15 --epochs $epochs --keep-epochs -j 1
+#       --rotate up --stretch 0.15 --epochs $epochs --keep-epochs -j 1     (chairs ran -j 2)
 #   done
 #   target/release/examples/average_checkpoints --out "$WORK/avg/coseg_vases_A" \
 #     "$WORK/runs/coseg_vases_swa/epochs/"{051..150}
