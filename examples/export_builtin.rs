@@ -44,6 +44,9 @@ struct Args {
     /// The `--headings` the model is used with by default, as its eval ran.
     #[arg(long)]
     headings: Option<usize>,
+    /// The `--sign-flips` the model is used with by default, as its eval ran.
+    #[arg(long)]
+    sign_flips: Option<usize>,
     /// The `--up-score` the model is used with by default, as its eval ran.
     #[arg(long)]
     up_score: Option<String>,
@@ -82,6 +85,7 @@ fn main() -> anyhow::Result<()> {
         f16_label_agreement: None,
         up: a.up,
         headings: a.headings,
+        sign_flips: a.sign_flips,
         up_score: a.up_score,
         smooth: a.smooth,
         smooth_crease: a.smooth_crease,

@@ -448,6 +448,18 @@ cp "$WORK/runs/human_seg_wide/metrics.jsonl" "$WORK/runs/human_seg_hks/metrics.j
 #   "$MET" train --data "$WORK/prep/coseg_vases" --out "$WORK/runs/coseg_vases_wd01" "${base[@]}" \
 #     --rotate up --stretch 0.15 --epochs 150 --weight-decay 0.1 -j 1      (aliens likewise)
 #
+# EIGENVECTOR SIGN AVERAGING on the COSEG sets (session 17), not chosen: each built-in scored on
+# its validation meshes with its shipped flags and --sign-flips K (the mean over K sign
+# patterns of the eigenvector columns): vases 95.94 / 95.90 / 95.88 / 95.92 for K = 1 / 2 / 4
+# / 8, aliens 98.77 / 98.69 / 98.69 / 98.69, chairs 99.11 / 99.09 / 99.09 (K = 1 / 2 / 4);
+# the rule asked for 0.3 points. results/coseg_eigenvectors_validation.txt. (Each _fv split
+# made from the shipped run's state.json as under SECOND SEEDS above, chairs' too.)
+#   for k in 1 2 4 8; do
+#     "$MET" eval --data "$WORK/prep/coseg_vases_fv" --split val --model vases --sign-flips $k
+#     "$MET" eval --data "$WORK/prep/coseg_aliens_fv" --split val --model aliens --sign-flips $k
+#     "$MET" eval --data "$WORK/prep/coseg_chairs_fv" --split val --model chairs --sign-flips $k
+#   done
+#
 # SMOOTHING (met at 22191d0, chosen with the human pair of 16 eigenvectors, the built-in then;
 # the 32-eigenvector pair above gains as much, 84.33% -> 85.45%): the class probabilities smoothed over
 # each mesh before the labels are read off (`--smooth K`, `--smooth-crease S`), on validation

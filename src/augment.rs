@@ -260,6 +260,12 @@ pub fn rotate(bundle: &mut Bundle, rot: &[[f32; 3]; 3]) {
     transform(bundle, rot, 1.0, [0.0; 3], &vec![1.0; e]);
 }
 
+/// Multiply eigenvector column j of the real feature rows of `bundle` by `signs[j]` (`signs`:
+/// [E]; the columns after them, a heat kernel signature, have no sign to flip).
+pub fn flip_eigenvectors(bundle: &mut Bundle, signs: &[f32]) {
+    transform(bundle, &rotation_about_y(0.0), 1.0, [0.0; 3], signs);
+}
+
 /// A copy of `bundle` turned by `rot`.
 pub fn turned(bundle: &Bundle, rot: &[[f32; 3]; 3]) -> Bundle {
     let mut b = bundle.clone();

@@ -57,6 +57,10 @@ pub struct Card {
     /// and the one its test accuracy was measured with (absent: 1, the mesh as given).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub headings: Option<usize>,
+    /// The `--sign-flips` of `met predict` and `met eval` with this model when none is given,
+    /// and the one its test accuracy was measured with (absent: 1, the signs as prepared).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sign_flips: Option<usize>,
     /// The `--up-score` of `met predict` and `met eval` with this model when none is given
     /// ("shares"; absent: confidence).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -75,8 +79,8 @@ pub struct Card {
 pub struct Usage {
     /// `--up`
     pub up: crate::orient::UpAxis,
-    /// `--headings`
-    pub headings: usize,
+    /// `--headings` and `--sign-flips`
+    pub views: crate::views::Views,
     /// `--up-score`
     pub up_score: crate::orient::UpScore,
     /// `--smooth` and `--smooth-crease`
@@ -98,14 +102,17 @@ pub fn default_usage(arg: &str) -> Usage {
         .and_then(|c| c.up_score.as_deref())
         .and_then(|u| crate::orient::UpScore::from_str(u, true).ok())
         .unwrap_or_default();
-    let headings = card.as_ref().and_then(|c| c.headings).unwrap_or(1);
+    let views = crate::views::Views {
+        headings: card.as_ref().and_then(|c| c.headings).unwrap_or(1),
+        sign_flips: card.as_ref().and_then(|c| c.sign_flips).unwrap_or(1),
+    };
     let smooth = crate::smooth::Smoothing {
         steps: card.as_ref().and_then(|c| c.smooth).unwrap_or(0),
         crease: card.and_then(|c| c.smooth_crease),
     };
     Usage {
         up,
-        headings,
+        views,
         up_score,
         smooth,
     }
@@ -253,7 +260,8 @@ pub fn run(args: &ModelsArgs) -> Result<()> {
     print(&out)
 }
 
-/// `met models`' line of a card's non-default `--up`, `--headings`, `--up-score`, `--smooth`
+/// `met models`' line of a card's non-default `--up`, `--headings`, `--sign-flips`,
+/// `--up-score`, `--smooth`
 /// and `--smooth-crease` flags ("" for none).
 fn usage_line(c: &Card) -> String {
     let mut flags = Vec::new();
@@ -262,6 +270,9 @@ fn usage_line(c: &Card) -> String {
     }
     if let Some(k) = c.headings.filter(|&k| k != 1) {
         flags.push(format!("--headings {k}"));
+    }
+    if let Some(k) = c.sign_flips.filter(|&k| k != 1) {
+        flags.push(format!("--sign-flips {k}"));
     }
     if let Some(u) = &c.up_score {
         flags.push(format!("--up-score {u}"));
@@ -368,8 +379,9 @@ pub fn label_agreement(
     let (mut same, mut total) = (0usize, 0usize);
     for bundle in bundles {
         let label = |m: &LoadedModel| -> Result<Vec<u32>> {
+            let views = crate::views::Views::default();
             let logits =
-                crate::eval::chunk_logits(&m.members, &[*bundle], m.info.attention, 1, device)?;
+                crate::views::mean_logits(&m.members, &[*bundle], m.info.attention, views, device)?;
             Ok(crate::data::argmax_rows(&logits)?.remove(0))
         };
         let (la, lb) = (label(a)?, label(b)?);

@@ -287,9 +287,14 @@ mod tests {
 
     /// probabilities: [faces][classes] of `model` on `bundle`.
     fn probabilities_on(model: &LoadedModel, bundle: &crate::bundle::Bundle) -> Vec<Vec<f32>> {
-        let logits =
-            crate::eval::chunk_logits(&model.members, &[bundle], Attention::Dense, 1, &Device::Cpu)
-                .unwrap();
+        let logits = crate::views::mean_logits(
+            &model.members,
+            &[bundle],
+            Attention::Dense,
+            crate::views::Views::default(),
+            &Device::Cpu,
+        )
+        .unwrap();
         candle_nn::ops::softmax_last_dim(&logits)
             .unwrap()
             .squeeze(0)

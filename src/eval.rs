@@ -7,10 +7,11 @@ use crate::data::PreparedData;
 use crate::device::DeviceArg;
 use crate::error::{Error, Result};
 use crate::metrics::{self, MeshPrediction, Metrics, Summary};
-use crate::model::{Attention, Batch, MeT};
+use crate::model::{Attention, MeT};
 use crate::orient::{Candidate, Up, UpAxis, UpScore};
 use crate::parallel::Workers;
 use crate::smooth::Smoothing;
+use crate::views::Views;
 use candle_core::Device;
 use std::path::{Path, PathBuf};
 
@@ -61,6 +62,12 @@ pub struct EvalArgs {
     /// [default: the built-in model's (4 for human), else 1]
     #[arg(long, value_name = "K")]
     pub headings: Option<usize>,
+    /// Label each mesh as the mean of the class probabilities over K sign patterns of its
+    /// Laplacian eigenvectors, whose signs are arbitrary: as given, all negated, then random
+    /// patterns and their negations; K forward passes per heading.
+    /// [default: the built-in model's (see `met models`), else 1]
+    #[arg(long, value_name = "K")]
+    pub sign_flips: Option<usize>,
     /// Smooth the class probabilities over the mesh surface in K steps before reading off the
     /// labels (each step moves a face's probabilities half-way to its neighbours' mean; 0:
     /// none). [default: the built-in model's (see `met models`), else 0]
@@ -128,8 +135,11 @@ pub fn evaluate(args: &EvalArgs) -> Result<EvalReport> {
         return Err(Error::invalid("--batch-size must be at least 1"));
     }
     let usage = crate::builtin::default_usage(&args.model);
-    let headings_averaged = args.headings.unwrap_or(usage.headings);
-    check_headings(headings_averaged)?;
+    let views = Views {
+        headings: args.headings.unwrap_or(usage.views.headings),
+        sign_flips: args.sign_flips.unwrap_or(usage.views.sign_flips),
+    };
+    views.check()?;
     let smooth = usage.smooth.with_flags(args.smooth, args.smooth_crease)?;
     let device = args.device.device()?;
     let workers = Workers::new(args.jobs, &device)?;
@@ -180,7 +190,7 @@ pub fn evaluate(args: &EvalArgs) -> Result<EvalReport> {
     let how = Scoring {
         micro: args.batch_size,
         attention,
-        headings: headings_averaged,
+        views,
         smooth,
     };
     let (scores, found) = if up.fixed().is_none() {
@@ -366,27 +376,14 @@ pub struct Scores {
     pub loss: Option<f64>,
 }
 
-/// The most `--headings` accepted: each is a forward pass of every mesh.
-pub const MAX_HEADINGS: usize = 64;
-
-/// Refuse a `--headings` of 0 or over [`MAX_HEADINGS`].
-pub fn check_headings(k: usize) -> Result<()> {
-    if k == 0 || k > MAX_HEADINGS {
-        return Err(Error::invalid(format!(
-            "--headings {k}: give 1 to {MAX_HEADINGS} headings"
-        )));
-    }
-    Ok(())
-}
-
 /// How [`score_with`] runs the model.
 #[derive(Debug, Clone, Copy)]
 pub struct Scoring {
     /// Meshes per forward pass.
     pub micro: usize,
     pub attention: Attention,
-    /// Headings about the up axis whose class probabilities are averaged (1: as given).
-    pub headings: usize,
+    /// The views of each mesh whose class probabilities are averaged.
+    pub views: Views,
     /// Smoothing of the probabilities over each mesh ([`crate::smooth`]).
     pub smooth: Smoothing,
 }
@@ -404,7 +401,7 @@ pub fn score(
     let how = Scoring {
         micro,
         attention,
-        headings: 1,
+        views: Views::default(),
         smooth: Smoothing::default(),
     };
     score_with(std::slice::from_ref(model), bundles, &how, device, workers)
@@ -467,62 +464,6 @@ fn num_classes(members: &[MeT]) -> Result<usize> {
         .ok_or_else(|| Error::invalid("an ensemble without members"))
 }
 
-/// logits: [B, N, C] of `chunk` under one model or an ensemble's `members` (at least one);
-/// with several members or headings, the log of the class probabilities averaged over every
-/// member and heading (a logit whose softmax is that mean).
-pub fn chunk_logits(
-    members: &[MeT],
-    chunk: &[&Bundle],
-    attention: Attention,
-    headings: usize,
-    device: &Device,
-) -> Result<candle_core::Tensor> {
-    if let ([model], 0 | 1) = (members, headings) {
-        let input = Batch::from_bundles(chunk, device)?;
-        return Ok(member_forward(model, &input, attention)?.detach());
-    }
-    let mut sum: Option<candle_core::Tensor> = None;
-    let headings = headings.max(1);
-    for k in 0..headings {
-        // One heading (an ensemble as given): no turned copies of the meshes.
-        let input = if headings == 1 {
-            Batch::from_bundles(chunk, device)?
-        } else {
-            let angle = std::f64::consts::TAU * k as f64 / headings as f64;
-            let turned: Vec<Bundle> = chunk
-                .iter()
-                .map(|b| crate::augment::turned(b, &crate::augment::rotation_about_y(angle)))
-                .collect();
-            let refs: Vec<&Bundle> = turned.iter().collect();
-            Batch::from_bundles(&refs, device)?
-        };
-        for model in members {
-            let logits = member_forward(model, &input, attention)?;
-            let p = candle_nn::ops::softmax_last_dim(&logits.detach())?;
-            sum = Some(match sum {
-                None => p,
-                Some(s) => (s + p)?,
-            });
-        }
-    }
-    let passes = headings * members.len();
-    let mean = sum
-        .ok_or_else(|| Error::invalid("an ensemble without members"))?
-        .affine(1.0 / passes as f64, 0.0)?;
-    // A probability that underflowed to 0 would give an infinite loss.
-    Ok(mean.maximum(1e-30f64)?.log()?)
-}
-
-/// logits: [B, N, C] of one model in eval mode. An ensemble's member prepared without --hks
-/// reads the columns before the signature's (the bundles carry the most any member reads).
-fn member_forward(model: &MeT, input: &Batch, attention: Attention) -> Result<candle_core::Tensor> {
-    let width = model.config().in_dim;
-    if width == input.features.dim(2)? {
-        return Ok(model.forward(input, attention, false)?);
-    }
-    Ok(model.forward(&input.with_feature_width(width)?, attention, false)?)
-}
-
 /// logits: [B, N, C] of `chunk`, as the log of its class probabilities smoothed over each
 /// mesh (unchanged without smoothing steps).
 fn smoothed_logits(
@@ -551,7 +492,7 @@ fn score_chunk(
     how: &Scoring,
     device: &Device,
 ) -> Result<Vec<ChunkRow>> {
-    let logits = chunk_logits(members, chunk, how.attention, how.headings, device)?;
+    let logits = crate::views::mean_logits(members, chunk, how.attention, how.views, device)?;
     let logits = smoothed_logits(logits, chunk, &how.smooth)?;
     let targets = crate::data::targets(chunk, device)?;
     let losses = crate::data::weighted_cross_entropy(&logits, &targets)?.to_vec1::<f32>()?;

@@ -35,5 +35,6 @@ pub mod predict;
 pub mod prep;
 pub mod smooth;
 pub mod train;
+pub mod views;
 
 pub use error::{Error, Result};

@@ -53,6 +53,12 @@ pub struct PredictArgs {
     /// else 1]
     #[arg(long, value_name = "K")]
     pub headings: Option<usize>,
+    /// Label the mesh with the mean of the class probabilities over K sign patterns of its
+    /// Laplacian eigenvectors, whose signs are arbitrary (as given, all negated, then random
+    /// patterns and their negations; K forward passes per heading). [default: the built-in
+    /// model's (see `met models`), else 1]
+    #[arg(long, value_name = "K")]
+    pub sign_flips: Option<usize>,
     /// Smooth the class probabilities over the mesh surface in K steps before reading off the
     /// labels (each step moves a face's probabilities half-way to its neighbours' mean; 0:
     /// none). [default: the built-in model's (see `met models`), else 0]
@@ -143,8 +149,8 @@ pub struct Predictor {
     loaded: LoadedModel,
     device: candle_core::Device,
     up: UpAxis,
-    /// Headings whose probabilities are averaged (1: the mesh as given).
-    headings: usize,
+    /// The views of each mesh whose probabilities are averaged.
+    views: crate::views::Views,
     smooth: Smoothing,
     /// The class shares `--up auto` weighs (`--up-score shares`).
     class_area: Option<Vec<f64>>,
@@ -157,8 +163,11 @@ impl Predictor {
     pub fn new(args: &PredictArgs) -> Result<Self> {
         let device = args.device.device()?;
         let usage = crate::builtin::default_usage(&args.model);
-        let headings = args.headings.unwrap_or(usage.headings);
-        crate::eval::check_headings(headings)?;
+        let views = crate::views::Views {
+            headings: args.headings.unwrap_or(usage.views.headings),
+            sign_flips: args.sign_flips.unwrap_or(usage.views.sign_flips),
+        };
+        views.check()?;
         let smooth = usage.smooth.with_flags(args.smooth, args.smooth_crease)?;
         let loaded = crate::builtin::load_model(&args.model, &device)?;
         let up_score = args.up_score.unwrap_or(usage.up_score);
@@ -167,7 +176,7 @@ impl Predictor {
             loaded,
             device,
             up: args.up.unwrap_or(usage.up),
-            headings,
+            views,
             smooth,
             class_area,
             attention: args.attention,
@@ -262,7 +271,7 @@ impl Predictor {
     ) -> Result<Vec<Vec<Vec<f32>>>> {
         let members = &self.loaded.members;
         let logits =
-            crate::eval::chunk_logits(members, bundles, attention, self.headings, &self.device)?;
+            crate::views::mean_logits(members, bundles, attention, self.views, &self.device)?;
         let mut probs = candle_nn::ops::softmax_last_dim(&logits)?.to_vec3::<f32>()?;
         crate::smooth::smooth_each(&mut probs, bundles, &self.smooth);
         Ok(probs)

@@ -341,6 +341,35 @@ fn eval_headings_averages_turned_passes() {
     fails_in_one_line(&args, "--headings 0");
 }
 
+/// `met eval --sign-flips K` averages over K sign patterns of the eigenvectors: a model trained
+/// with random signs scores about as well, though not with the same probabilities (the flag
+/// takes effect); 0 and 65 are refused in one line.
+#[test]
+fn eval_sign_flips_average_flipped_passes() {
+    let tmp = tempfile::tempdir().unwrap();
+    let data = prep("coseg_vases", tmp.path());
+    let d = data.to_str().unwrap();
+    let eval = |extra: &[&str]| -> (f64, f64) {
+        let mut args = vec!["eval", "--model", "vases", "--data", d];
+        args.extend_from_slice(extra);
+        let r: serde_json::Value = serde_json::from_str(&ok(&args)).unwrap();
+        (
+            r["area_accuracy"].as_f64().unwrap(),
+            r["loss"].as_f64().unwrap(),
+        )
+    };
+    let ((one, loss_one), (four, loss_four)) = (eval(&[]), eval(&["--sign-flips", "4"]));
+    assert!(
+        (one - four).abs() < 0.02,
+        "1 pattern {one}, 4 patterns {four}"
+    );
+    assert_ne!(loss_one, loss_four, "--sign-flips 4 changed nothing");
+    for bad in ["0", "65"] {
+        let args = ["eval", "--model", "vases", "--data", d, "--sign-flips", bad];
+        fails_in_one_line(&args, &format!("--sign-flips {bad}"));
+    }
+}
+
 /// `met eval --smooth`: the aliens model's default (64 steps, crease 0.1) labels the fixture
 /// meshes otherwise than `--smooth 0`, each within a few points; bad values are refused in one
 /// line.
