@@ -460,6 +460,17 @@ cp "$WORK/runs/human_seg_wide/metrics.jsonl" "$WORK/runs/human_seg_hks/metrics.j
 #     "$MET" eval --data "$WORK/prep/coseg_chairs_fv" --split val --model chairs --sign-flips $k
 #   done
 #
+# 8 EIGENVECTORS on vases and aliens (session 17, met at c39dad5, -j 1, two runs side by side),
+# not chosen: the shipped recipe on data prepared with --eigenvectors 8, the same validation
+# meshes (the rule: the best epoch 0.3 points above the built-in with the shipped flags):
+# vases 95.15% (epoch 46) against 95.94%, aliens 98.25% smoothed (96.95% as trained, epoch
+# 85) against 98.77%. results/coseg_eigenvectors_validation.txt.
+#   for set in coseg_vases coseg_aliens; do
+#     "$MET" prep "$DATA/$set" -o "$WORK/prep/${set}_e8" --eigenvectors 8
+#     "$MET" train --data "$WORK/prep/${set}_e8" --out "$WORK/runs/${set}_e8" "${base[@]}" \
+#       --rotate up --stretch 0.15 --epochs 150 -j 1
+#   done
+#
 # SMOOTHING (met at 22191d0, chosen with the human pair of 16 eigenvectors, the built-in then;
 # the 32-eigenvector pair above gains as much, 84.33% -> 85.45%): the class probabilities smoothed over
 # each mesh before the labels are read off (`--smooth K`, `--smooth-crease S`), on validation
