@@ -261,8 +261,7 @@ pub fn run(args: &ModelsArgs) -> Result<()> {
 }
 
 /// `met models`' line of a card's non-default `--up`, `--headings`, `--sign-flips`,
-/// `--up-score`, `--smooth`
-/// and `--smooth-crease` flags ("" for none).
+/// `--up-score`, `--smooth` and `--smooth-crease` flags ("" for none).
 fn usage_line(c: &Card) -> String {
     let mut flags = Vec::new();
     if let Some(u) = &c.up {

@@ -135,11 +135,7 @@ pub fn evaluate(args: &EvalArgs) -> Result<EvalReport> {
         return Err(Error::invalid("--batch-size must be at least 1"));
     }
     let usage = crate::builtin::default_usage(&args.model);
-    let views = Views {
-        headings: args.headings.unwrap_or(usage.views.headings),
-        sign_flips: args.sign_flips.unwrap_or(usage.views.sign_flips),
-    };
-    views.check()?;
+    let views = usage.views.with_flags(args.headings, args.sign_flips)?;
     let smooth = usage.smooth.with_flags(args.smooth, args.smooth_crease)?;
     let device = args.device.device()?;
     let workers = Workers::new(args.jobs, &device)?;

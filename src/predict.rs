@@ -163,11 +163,7 @@ impl Predictor {
     pub fn new(args: &PredictArgs) -> Result<Self> {
         let device = args.device.device()?;
         let usage = crate::builtin::default_usage(&args.model);
-        let views = crate::views::Views {
-            headings: args.headings.unwrap_or(usage.views.headings),
-            sign_flips: args.sign_flips.unwrap_or(usage.views.sign_flips),
-        };
-        views.check()?;
+        let views = usage.views.with_flags(args.headings, args.sign_flips)?;
         let smooth = usage.smooth.with_flags(args.smooth, args.smooth_crease)?;
         let loaded = crate::builtin::load_model(&args.model, &device)?;
         let up_score = args.up_score.unwrap_or(usage.up_score);

@@ -45,6 +45,17 @@ impl Views {
         Ok(())
     }
 
+    /// These views with the flags given (`--headings`, `--sign-flips`) in place of their own,
+    /// checked.
+    pub fn with_flags(self, headings: Option<usize>, sign_flips: Option<usize>) -> Result<Self> {
+        let views = Self {
+            headings: headings.unwrap_or(self.headings),
+            sign_flips: sign_flips.unwrap_or(self.sign_flips),
+        };
+        views.check()?;
+        Ok(views)
+    }
+
     /// Forward passes per mesh and model.
     pub fn count(&self) -> usize {
         self.headings.max(1) * self.sign_flips.max(1)
