@@ -471,6 +471,15 @@ cp "$WORK/runs/human_seg_wide/metrics.jsonl" "$WORK/runs/human_seg_hks/metrics.j
 #       --rotate up --stretch 0.15 --epochs 150 -j 1
 #   done
 #
+# 250 EPOCHS on vases and aliens (session 17, met at c39dad5, -j 1, two runs side by side), not
+# chosen: the shipped recipe with --epochs 250 (150 shipped), the same validation meshes:
+# vases 95.55% (epoch 97) against 95.94%, aliens 98.56% smoothed (97.49% as trained, epoch
+# 104) against 98.77% (the rule: 0.3 points above). results/coseg_eigenvectors_validation.txt.
+#   for set in coseg_vases coseg_aliens; do
+#     "$MET" train --data "$WORK/prep/$set" --out "$WORK/runs/${set}_ep250" "${base[@]}" \
+#       --rotate up --stretch 0.15 --epochs 250 -j 1
+#   done
+#
 # SMOOTHING (met at 22191d0, chosen with the human pair of 16 eigenvectors, the built-in then;
 # the 32-eigenvector pair above gains as much, 84.33% -> 85.45%): the class probabilities smoothed over
 # each mesh before the labels are read off (`--smooth K`, `--smooth-crease S`), on validation
