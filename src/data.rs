@@ -184,6 +184,26 @@ pub fn weighted_cross_entropy(logits: &Tensor, t: &Targets) -> candle_core::Resu
     (picked * &t.weights)?.sum(1)?.neg()
 }
 
+/// [`weighted_cross_entropy`] against labels smoothed by `eps` (Szegedy et al., 2016): each
+/// face's target puts 1 - eps on its label and eps spread evenly over the C classes, so the
+/// per-face term is -(1 - eps) log p(label) - eps * mean_c log p(c). eps = 0 is
+/// [`weighted_cross_entropy`] itself, to the bit (runs without smoothing replay unchanged).
+/// logits: [B, N, C], labels/weights: [B, N]  ->  [B]
+pub fn smoothed_cross_entropy(
+    logits: &Tensor,
+    t: &Targets,
+    eps: f64,
+) -> candle_core::Result<Tensor> {
+    if eps == 0.0 {
+        return weighted_cross_entropy(logits, t);
+    }
+    let logp = candle_nn::ops::log_softmax(logits, candle_core::D::Minus1)?;
+    let picked = logp.gather(&t.labels.unsqueeze(2)?, 2)?.squeeze(2)?;
+    let uniform = logp.mean(candle_core::D::Minus1)?;
+    let per_face = ((picked * (1.0 - eps))? + (uniform * eps)?)?;
+    (per_face * &t.weights)?.sum(1)?.neg()
+}
+
 /// Per-face argmax of `logits` ([B, N, C]) as rows of u32, one row per mesh.
 pub fn argmax_rows(logits: &Tensor) -> candle_core::Result<Vec<Vec<u32>>> {
     logits
@@ -223,5 +243,35 @@ mod tests {
         let e = std::f32::consts::E;
         let want = 0.5 * 2f32.ln() + 0.5 * -(e / (e + 1.0)).ln();
         assert!((loss - want).abs() < 1e-5, "{loss} vs {want}");
+    }
+
+    #[test]
+    fn smoothed_cross_entropy_spreads_eps_over_the_classes() {
+        let b = crate::bundle::tests::strip_bundle(); // areas 0.5, 0.5; labels 0, 1
+        let dev = Device::Cpu;
+        let t = targets(&[&b], &dev).unwrap();
+        let logits =
+            Tensor::new(&[[[0f32, 0.], [0., 1.], [100., -100.], [0., 50.]]], &dev).unwrap();
+        let loss = |eps: f64| {
+            smoothed_cross_entropy(&logits, &t, eps)
+                .unwrap()
+                .to_vec1::<f32>()
+                .unwrap()[0]
+        };
+        let plain = weighted_cross_entropy(&logits, &t)
+            .unwrap()
+            .to_vec1::<f32>()
+            .unwrap()[0];
+        assert_eq!(loss(0.0).to_bits(), plain.to_bits());
+        // Face 0 is uniform: -ln 2 whatever eps. Face 1: log p = (-ln(1+e), 1 - ln(1+e)), and
+        // 0.8 of the target on class 1, 0.2 spread: 0.1 each.
+        let e = std::f32::consts::E;
+        let (l0, l1) = (-(1.0 + e).ln(), 1.0 - (1.0 + e).ln());
+        let want = 0.5 * 2f32.ln() + 0.5 * -(0.9 * l1 + 0.1 * l0);
+        assert!((loss(0.2) - want).abs() < 1e-5, "{} vs {want}", loss(0.2));
+        assert!(
+            loss(0.2) > plain,
+            "smoothing costs a confident right answer"
+        );
     }
 }

@@ -1,7 +1,7 @@
 //! `met train` flags that a run keeps: --stop-at ends a run early as an interruption would,
 //! --keep-epochs keeps each epoch's model, and --resume continues with the run's own batch
 //! size, micro-batch, lr and epoch count unless a flag overrides them, and with its own seed,
-//! schedule and augmentation (a flag asking for others is refused).
+//! schedule, augmentation and label smoothing (a flag asking for others is refused).
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -75,6 +75,8 @@ fn stop_at_then_resume_keeps_the_runs_settings() {
         "--rotate",
         "axes",
         "--no-translate",
+        "--label-smoothing",
+        "0.1",
         "--keep-epochs",
     ]);
     let s = state(&run);
@@ -89,6 +91,7 @@ fn stop_at_then_resume_keeps_the_runs_settings() {
     assert_eq!(s["augment"]["rotate"], "axes");
     assert_eq!(s["augment"]["translate"], 0.0);
     assert_eq!(s["epochs"], 3);
+    assert!((s["label_smoothing"].as_f64().unwrap() - 0.1).abs() < 1e-6);
 
     // Flags asking for another seed, schedule or augmentation are refused, not ignored.
     for (flags, what) in [
@@ -99,6 +102,7 @@ fn stop_at_then_resume_keeps_the_runs_settings() {
         ),
         (&["--no-augment"][..], "augmentation"),
         (&["--seed", "3"][..], "seed"),
+        (&["--label-smoothing", "0"][..], "--label-smoothing"),
     ] {
         let resume = ["train", "--data", d, "--out", r, "--resume"];
         let err = met_refused(&[&resume[..], flags].concat());
@@ -129,6 +133,7 @@ fn stop_at_then_resume_keeps_the_runs_settings() {
         "optimizer",
         "schedule",
         "augment",
+        "label_smoothing",
     ] {
         assert_eq!(s2[key], s[key], "{key} changed on resume");
     }

@@ -60,6 +60,7 @@ fn losses_with(
                 augment: (dropout > 0.0).then_some(&augment),
                 seed: 11,
                 epoch: 1,
+                label_smoothing: 0.0,
             };
             let out = step.gradients(bundles, &ids, opt.step + 1).unwrap();
             assert!(out.bad_loss.is_none());

@@ -83,6 +83,12 @@ pub struct TrainArgs {
     /// AdamW decoupled weight decay [default: 0.01; with --resume: the run's].
     #[arg(long)]
     pub weight_decay: Option<f64>,
+    /// Label smoothing of the training loss: each face's target is 1 - EPS on its label and
+    /// EPS spread evenly over the classes, so the model is not pushed to certainty on the
+    /// training meshes (train_loss in metrics.jsonl is then the smoothed loss; val_loss stays
+    /// the plain one) [default: 0, none; with --resume: the run's].
+    #[arg(long, value_name = "EPS", value_parser = parse_label_smoothing)]
+    pub label_smoothing: Option<f64>,
     /// Seed of the weight init, the validation split, the shuffling, the augmentation and
     /// dropout [default: 0; with --resume: the run's].
     #[arg(long)]
@@ -213,6 +219,11 @@ fn parse_tilt(s: &str) -> std::result::Result<f32, String> {
     parse_in(s, 0.0..=90.0, "0 (none) to 90 degrees")
 }
 
+/// `--label-smoothing`: a share of the target moved off the label, less than all of it.
+fn parse_label_smoothing(s: &str) -> std::result::Result<f64, String> {
+    parse_in(s, 0.0..0.5, "0 (none) to below 0.5").map(f64::from)
+}
+
 const DEFAULT_EPOCHS: usize = 100;
 const DEFAULT_MICRO_BATCH: usize = 1;
 const DEFAULT_BATCH_SIZE: usize = 12;
@@ -286,6 +297,12 @@ fn refuse_changed_settings(args: &TrainArgs, st: &TrainState) -> Result<()> {
         let name =
             clap::ValueEnum::to_possible_value(&st.schedule).map(|v| v.get_name().to_owned());
         return refuse("--schedule", name.unwrap_or_default());
+    }
+    if let Some(eps) = args.label_smoothing.filter(|e| *e != st.label_smoothing) {
+        return refuse(
+            "--label-smoothing",
+            format!("{}, not {eps}", st.label_smoothing),
+        );
     }
     if args.augment_flags_given() && args.augment_settings() != st.augment {
         let run = serde_json::to_string(&st.augment).unwrap_or_default();
@@ -368,6 +385,8 @@ struct Run<'a> {
     validation: Vec<String>,
     augment: Option<AugmentSettings>,
     schedule: Schedule,
+    /// Label smoothing of the training loss (0: none).
+    label_smoothing: f64,
     history: Vec<EpochMetrics>,
     /// Best score so far (the one in `best/`).
     best: Option<f64>,
@@ -441,6 +460,7 @@ impl<'a> Run<'a> {
             validation: Vec::new(),
             augment: args.augment_settings(),
             schedule: args.schedule.unwrap_or_default(),
+            label_smoothing: args.label_smoothing.unwrap_or(0.0),
             history: Vec::new(),
             best: None,
             start_epoch: 0,
@@ -481,6 +501,7 @@ impl<'a> Run<'a> {
         self.seed = st.seed;
         self.augment = st.augment;
         self.schedule = st.schedule;
+        self.label_smoothing = st.label_smoothing;
         self.start_epoch = st.epoch;
         self.history = read_history(&self.args.out.join(METRICS_FILE), st.epoch)?;
         let best_state = self.best_dir.join(STATE_FILE);
@@ -632,6 +653,7 @@ impl<'a> Run<'a> {
             augment: self.augment,
             schedule: self.schedule,
             epochs: Some(self.epochs),
+            label_smoothing: self.label_smoothing,
         };
         // metrics.jsonl first: a kill before `last/` is replaced re-runs this epoch and
         // `read_history` drops the line again.
@@ -683,6 +705,7 @@ impl<'a> Run<'a> {
                 augment: self.augment.as_ref(),
                 seed: self.seed,
                 epoch,
+                label_smoothing: self.label_smoothing,
             };
             let out = step.gradients(&bundles, batch, self.opt.step + 1)?;
             self.check_step(&out, batch, epoch)?;

@@ -35,6 +35,9 @@ pub struct TrainState {
     /// None in runs from before it was recorded.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub epochs: Option<usize>,
+    /// `--label-smoothing` of the training loss (runs from before it: 0, none).
+    #[serde(default)]
+    pub label_smoothing: f64,
 }
 
 /// One line of `metrics.jsonl`.

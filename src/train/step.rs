@@ -26,6 +26,8 @@ pub struct Step<'a> {
     /// Run seed: with the epoch, the step and the mesh it fixes every random draw.
     pub seed: u64,
     pub epoch: usize,
+    /// Label smoothing of the loss (0: none).
+    pub label_smoothing: f64,
 }
 
 /// Summed gradients of one batch, and what the epoch's metrics need.
@@ -134,7 +136,8 @@ impl Step<'_> {
         let logits = self
             .model
             .forward_with(&input, self.attention, Some(&rng))?;
-        let loss = data::weighted_cross_entropy(&logits, &targets)?.sum_all()?;
+        let loss =
+            data::smoothed_cross_entropy(&logits, &targets, self.label_smoothing)?.sum_all()?;
         let value = loss.to_scalar::<f32>()? as f64;
         let predicted = data::argmax_rows(&logits)?;
         if !value.is_finite() {
