@@ -483,11 +483,14 @@ cp "$WORK/runs/human_seg_wide/metrics.jsonl" "$WORK/runs/human_seg_hks/metrics.j
 # LABEL SMOOTHING on the COSEG sets (session 18, met at 14ae779, -j 1, vases and aliens side by
 # side), not chosen: each set's shipped recipe with --label-smoothing 0.1, the same validation
 # meshes: vases 95.76% (epoch 65) against 95.94%, aliens 97.90% smoothed (97.02% as trained,
-# epoch 88) against 98.77% (the rule: 0.3 points above). results/coseg_label_smoothing_validation.txt.
+# epoch 88) against 98.77%, chairs 98.78% (epoch 42) against 99.11% (the rule: 0.3 points
+# above). results/coseg_label_smoothing_validation.txt.
 #   for set in coseg_vases coseg_aliens; do
 #     "$MET" train --data "$WORK/prep/$set" --out "$WORK/runs/${set}_ls01" "${base[@]}" \
 #       --rotate up --stretch 0.15 --epochs 150 --label-smoothing 0.1 -j 1
 #   done
+#   "$MET" train --data "$WORK/prep/coseg_chairs" --out "$WORK/runs/coseg_chairs_ls01" "${base[@]}" \
+#     --rotate up --stretch 0.15 --epochs 80 --label-smoothing 0.1 -j 1
 #
 # SMOOTHING (met at 22191d0, chosen with the human pair of 16 eigenvectors, the built-in then;
 # the 32-eigenvector pair above gains as much, 84.33% -> 85.45%): the class probabilities smoothed over
