@@ -154,12 +154,16 @@ impl TrainArgs {
 }
 
 /// A number for a flag, if `allowed` holds for it; else `hint` names the range.
-fn parse_in(
+fn parse_in<T>(
     s: &str,
-    allowed: impl std::ops::RangeBounds<f32>,
+    allowed: impl std::ops::RangeBounds<T>,
     hint: &str,
-) -> std::result::Result<f32, String> {
-    let v: f32 = s.parse().map_err(|e| format!("{e}"))?;
+) -> std::result::Result<T, String>
+where
+    T: std::str::FromStr + PartialOrd + std::fmt::Display,
+    T::Err: std::fmt::Display,
+{
+    let v: T = s.parse().map_err(|e| format!("{e}"))?;
     if allowed.contains(&v) {
         Ok(v)
     } else {
@@ -184,5 +188,6 @@ fn parse_tilt(s: &str) -> std::result::Result<f32, String> {
 
 /// `--label-smoothing`: a share of the target moved off the label, less than all of it.
 fn parse_label_smoothing(s: &str) -> std::result::Result<f64, String> {
-    parse_in(s, 0.0..0.5, "0 (none) to below 0.5").map(f64::from)
+    // Parsed as f64, not through f32: 0.1 stays 0.1 in state.json and in a refusal.
+    parse_in(s, 0.0..0.5, "0 (none) to below 0.5")
 }
