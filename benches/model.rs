@@ -179,6 +179,7 @@ fn run_case(preset: &str, attention: Attention, train: bool, reps: usize, warmup
                 seed: 1,
                 epoch: 1,
                 label_smoothing: 0.0,
+                teacher: None,
             };
             let out = step.gradients(&bundles, &ids, opt.step + 1).expect("step");
             assert!(out.bad_loss.is_none());

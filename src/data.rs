@@ -204,6 +204,23 @@ pub fn smoothed_cross_entropy(
     (per_face * &t.weights)?.sum(1)?.neg()
 }
 
+/// Area-weighted cross-entropy of each mesh against soft targets at temperature T (Hinton et
+/// al., 2015): the sum over faces of -T^2 * sum_c q_c log softmax(logits / T)_c times the
+/// face's weight (padding and unlabelled faces weigh 0). T^2 keeps the size of the gradient
+/// that of the plain loss as T grows. With one-hot `soft` at T = 1 it is
+/// [`weighted_cross_entropy`].
+/// logits, soft: [B, N, C], weights: [B, N]  ->  [B]
+pub fn soft_cross_entropy(
+    logits: &Tensor,
+    soft: &Tensor,
+    weights: &Tensor,
+    temperature: f64,
+) -> candle_core::Result<Tensor> {
+    let logp = candle_nn::ops::log_softmax(&(logits / temperature)?, candle_core::D::Minus1)?;
+    let per_face = (logp * soft)?.sum(2)?;
+    (per_face * weights)?.sum(1)? * (-temperature * temperature)
+}
+
 /// Per-face argmax of `logits` ([B, N, C]) as rows of u32, one row per mesh.
 pub fn argmax_rows(logits: &Tensor) -> candle_core::Result<Vec<Vec<u32>>> {
     logits
@@ -273,5 +290,33 @@ mod tests {
             loss(0.2) > plain,
             "smoothing costs a confident right answer"
         );
+    }
+
+    #[test]
+    fn soft_cross_entropy_weighs_faces_and_scales_with_the_temperature() {
+        let b = crate::bundle::tests::strip_bundle(); // areas 0.5, 0.5; labels 0, 1
+        let dev = Device::Cpu;
+        let t = targets(&[&b], &dev).unwrap();
+        let logits =
+            Tensor::new(&[[[0f32, 0.], [0., 1.], [100., -100.], [0., 50.]]], &dev).unwrap();
+        let loss = |soft: &Tensor, temp: f64| {
+            soft_cross_entropy(&logits, soft, &t.weights, temp)
+                .unwrap()
+                .to_vec1::<f32>()
+                .unwrap()[0]
+        };
+        // One-hot on the labels at T = 1: the plain loss (padding rows weigh 0).
+        let one_hot = Tensor::new(&[[[1f32, 0.], [0., 1.], [1., 0.], [1., 0.]]], &dev).unwrap();
+        let plain = weighted_cross_entropy(&logits, &t)
+            .unwrap()
+            .to_vec1::<f32>()
+            .unwrap()[0];
+        assert!((loss(&one_hot, 1.0) - plain).abs() < 1e-6);
+        // Soft targets (0.3, 0.7) on face 1 at T = 2: log p = log softmax((0, 0.5)).
+        let soft = Tensor::new(&[[[0.5f32, 0.5], [0.3, 0.7], [0., 0.], [0., 0.]]], &dev).unwrap();
+        let z = (1.0 + 0.5f32.exp()).ln();
+        let (l0, l1) = (-z, 0.5 - z);
+        let want = 4.0 * (0.5 * 2f32.ln() + 0.5 * -(0.3 * l0 + 0.7 * l1));
+        assert!((loss(&soft, 2.0) - want).abs() < 1e-5, "{} vs {want}", loss(&soft, 2.0));
     }
 }

@@ -1,7 +1,7 @@
 //! `met train` flags that a run keeps: --stop-at ends a run early as an interruption would,
 //! --keep-epochs keeps each epoch's model, and --resume continues with the run's own batch
 //! size, micro-batch, lr and epoch count unless a flag overrides them, and with its own seed,
-//! schedule, augmentation and label smoothing (a flag asking for others is refused).
+//! schedule, augmentation, label smoothing and teacher (a flag asking for others is refused).
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -268,4 +268,92 @@ fn val_split_validates_on_that_split_and_resume_keeps_it() {
             "{err}"
         );
     }
+}
+
+fn strs(args: &[String]) -> Vec<&str> {
+    args.iter().map(String::as_str).collect()
+}
+
+fn train_loss(run: &Path, epoch: usize) -> f64 {
+    let metrics = std::fs::read_to_string(run.join("metrics.jsonl")).unwrap();
+    let line = metrics.lines().nth(epoch - 1).unwrap();
+    let m: serde_json::Value = serde_json::from_str(line).unwrap();
+    m["train_loss"].as_f64().unwrap()
+}
+
+/// `--teacher` mixes a trained model's probabilities into the loss; the run keeps the teacher
+/// and its weight and temperature on --resume, and refuses others, a teacher of other classes,
+/// and --distill without a teacher, each in one line.
+#[test]
+fn teacher_targets_enter_the_loss_and_resume_keeps_them() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (data, run) = prepared_vases_mini(tmp.path());
+    let d = data.to_str().unwrap();
+    let common = ["train", "--data", d, "--batch-size", "2", "--epochs", "2"];
+    let with = |out: &Path, flags: &[&str]| -> Vec<String> {
+        let mut args: Vec<String> = common.iter().map(|a| a.to_string()).collect();
+        args.extend(["--out".into(), out.to_str().unwrap().into()]);
+        args.extend(flags.iter().map(|a| a.to_string()));
+        args
+    };
+    let (teacher, plain) = (tmp.path().join("teacher"), tmp.path().join("plain"));
+    met(&strs(&with(&teacher, &["--seed", "5", "--stop-at", "1"])));
+    met(&strs(&with(&plain, &["--stop-at", "1"])));
+    let t = teacher.join("best");
+    let t = t.to_str().unwrap();
+    let taught = [
+        "--teacher",
+        t,
+        "--distill",
+        "0.7",
+        "--distill-temperature",
+        "3",
+    ];
+    met(&strs(&with(&run, &[&taught[..], &["--stop-at", "1"]].concat())));
+    let s = state(&run);
+    assert_eq!(s["distill"]["teacher"], t);
+    assert_eq!(s["distill"]["weight"], 0.7);
+    assert_eq!(s["distill"]["temperature"], 3.0);
+    assert!(state(&plain).get("distill").is_none());
+    // Same seed, same meshes and draws: only the teacher's term tells the losses apart.
+    let (a, b) = (train_loss(&run, 1), train_loss(&plain, 1));
+    assert!((a - b).abs() > 1e-3, "taught {a}, plain {b}");
+
+    for flags in [
+        &["--distill", "0.5"][..],
+        &["--distill-temperature", "1"][..],
+        &["--teacher", "vases"][..],
+    ] {
+        let err = met_refused(&strs(&with(&run, &[&["--resume"][..], flags].concat())));
+        assert!(
+            err.trim().lines().count() == 1 && err.contains("run's own distillation"),
+            "{flags:?}: {err}"
+        );
+    }
+    // A run without a teacher refuses one on resume.
+    let err = met_refused(&strs(&with(&plain, &["--resume", "--teacher", t])));
+    assert!(err.contains("run's own distillation (none)"), "{err}");
+    // The run's own settings again are accepted, and the resumed run keeps them.
+    met(&strs(&with(&run, &[&taught[..], &["--resume"]].concat())));
+    let s2 = state(&run);
+    assert_eq!(s2["epoch"], 2);
+    assert_eq!(s2["distill"], s["distill"]);
+
+    let fresh = tmp.path().join("fresh");
+    let err = met_refused(&strs(&with(&fresh, &["--distill", "0.5"])));
+    assert!(err.trim().lines().count() == 1 && err.contains("give --teacher"), "{err}");
+    // The built-in chairs model has 3 classes, the vases 4.
+    let err = met_refused(&strs(&with(&fresh, &["--teacher", "chairs"])));
+    assert!(
+        err.trim().lines().count() == 1 && err.contains("chairs") && err.contains("classes"),
+        "{err}"
+    );
+    // Out of range: clap's usage error (status 2).
+    let out = Command::new(MET)
+        .args(strs(&with(&fresh, &["--teacher", "t", "--distill", "0"])))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("--distill"), "{err}");
 }

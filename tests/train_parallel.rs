@@ -61,6 +61,7 @@ fn losses_with(
                 seed: 11,
                 epoch: 1,
                 label_smoothing: 0.0,
+                teacher: None,
             };
             let out = step.gradients(bundles, &ids, opt.step + 1).unwrap();
             assert!(out.bad_loss.is_none());

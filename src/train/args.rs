@@ -1,6 +1,7 @@
 //! The flags of `met train` and the settings they resolve to before any file is read.
 
 use super::optim::Schedule;
+use super::teacher::{self, Distillation};
 use crate::augment::{AugmentSettings, Rotation};
 use crate::device::DeviceArg;
 use crate::model::{Attention, Preset};
@@ -52,6 +53,21 @@ pub struct TrainArgs {
     /// the plain one) [default: 0, none; with --resume: the run's].
     #[arg(long, value_name = "EPS", value_parser = parse_label_smoothing)]
     pub label_smoothing: Option<f64>,
+    /// Distil a trained model into this run: its class probabilities on each training mesh
+    /// (computed once, before the first epoch) become a second target of the loss beside the
+    /// labels. A built-in model's name, a model directory or a run folder, as `met eval
+    /// --model` [default: none; with --resume: the run's].
+    #[arg(long, value_name = "MODEL")]
+    pub teacher: Option<String>,
+    /// With --teacher: the share W of the loss that is the teacher's term, the labels' term
+    /// getting 1 - W [default: 0.5; with --resume: the run's].
+    #[arg(long, value_name = "W", value_parser = parse_distill)]
+    pub distill: Option<f64>,
+    /// With --teacher: the temperature T of the teacher's term, -T^2 sum_c q_c log p_c with
+    /// both softmaxes at T; above 1 it weighs the teacher's runner-up classes more [default:
+    /// 2; with --resume: the run's].
+    #[arg(long, value_name = "T", value_parser = parse_temperature)]
+    pub distill_temperature: Option<f64>,
     /// Seed of the weight init, the validation split, the shuffling, the augmentation and
     /// dropout [default: 0; with --resume: the run's].
     #[arg(long)]
@@ -140,6 +156,17 @@ impl TrainArgs {
         (!s.is_identity()).then_some(s)
     }
 
+    /// The distillation these flags ask for (none without --teacher).
+    pub fn distillation(&self) -> Option<Distillation> {
+        Some(Distillation {
+            teacher: self.teacher.clone()?,
+            weight: self.distill.unwrap_or(teacher::DEFAULT_WEIGHT),
+            temperature: self
+                .distill_temperature
+                .unwrap_or(teacher::DEFAULT_TEMPERATURE),
+        })
+    }
+
     /// Whether any flag of the augmentation was given (with --resume: must match the run's).
     pub(super) fn augment_flags_given(&self) -> bool {
         self.no_augment
@@ -190,4 +217,14 @@ fn parse_tilt(s: &str) -> std::result::Result<f32, String> {
 fn parse_label_smoothing(s: &str) -> std::result::Result<f64, String> {
     // Parsed as f64, not through f32: 0.1 stays 0.1 in state.json and in a refusal.
     parse_in(s, 0.0..0.5, "0 (none) to below 0.5")
+}
+
+/// `--distill`: the teacher's share of the loss, above none and at most all of it.
+fn parse_distill(s: &str) -> std::result::Result<f64, String> {
+    parse_in(s, f64::MIN_POSITIVE..=1.0, "a share above 0, at most 1 (the teacher's term only)")
+}
+
+/// `--distill-temperature`: a softmax temperature in a range that keeps it finite.
+fn parse_temperature(s: &str) -> std::result::Result<f64, String> {
+    parse_in(s, 0.1..=100.0, "0.1 to 100")
 }

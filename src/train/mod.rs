@@ -10,6 +10,7 @@ mod args;
 pub mod optim;
 mod state;
 pub mod step;
+pub mod teacher;
 
 pub use args::TrainArgs;
 pub use state::{parse_history, EpochMetrics, TrainState};
@@ -32,6 +33,7 @@ use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 use step::{Step, StepOutput};
+use teacher::{Distillation, Teacher};
 
 pub const STATE_FILE: &str = "state.json";
 pub const OPTIMIZER_FILE: &str = "optimizer.safetensors";
@@ -94,6 +96,14 @@ fn check_args(args: &TrainArgs) -> Result<()> {
             "--weight-decay must be a non-negative number, got {wd}"
         )));
     }
+    if args.teacher.is_none()
+        && !args.resume
+        && (args.distill.is_some() || args.distill_temperature.is_some())
+    {
+        return Err(Error::invalid(
+            "--distill and --distill-temperature set the --teacher's term; give --teacher",
+        ));
+    }
     if args.resume && (args.preset.is_some() || args.config.is_some()) {
         return Err(Error::invalid(
             "--resume continues with the run's own model config; drop --preset/--config",
@@ -124,11 +134,42 @@ fn refuse_changed_settings(args: &TrainArgs, st: &TrainState) -> Result<()> {
             format!("{}, not {eps}", st.label_smoothing),
         );
     }
+    if let Some(asked) = asked_distillation(args, st.distill.as_ref()) {
+        if Some(&asked) != st.distill.as_ref() {
+            let run = st.distill.as_ref().map_or("none".to_owned(), |d| {
+                serde_json::to_string(d).unwrap_or_default()
+            });
+            return refuse("distillation", run);
+        }
+    }
     if args.augment_flags_given() && args.augment_settings() != st.augment {
         let run = serde_json::to_string(&st.augment).unwrap_or_default();
         return refuse("augmentation", run);
     }
     Ok(())
+}
+
+/// The distillation the flags ask for on --resume, the run's settings filling in the flags not
+/// given; None when no flag of it was given.
+fn asked_distillation(args: &TrainArgs, run: Option<&Distillation>) -> Option<Distillation> {
+    if args.teacher.is_none() && args.distill.is_none() && args.distill_temperature.is_none() {
+        return None;
+    }
+    let Some(run) = run else {
+        // A run without a teacher: whatever was asked differs from it.
+        return Some(args.distillation().unwrap_or(Distillation {
+            teacher: String::new(),
+            weight: args.distill.unwrap_or(teacher::DEFAULT_WEIGHT),
+            temperature: args
+                .distill_temperature
+                .unwrap_or(teacher::DEFAULT_TEMPERATURE),
+        }));
+    };
+    Some(Distillation {
+        teacher: args.teacher.clone().unwrap_or_else(|| run.teacher.clone()),
+        weight: args.distill.unwrap_or(run.weight),
+        temperature: args.distill_temperature.unwrap_or(run.temperature),
+    })
 }
 
 /// The meshes of `split`, refused when none has a labelled face (`purpose`: "to train on").
@@ -207,6 +248,10 @@ struct Run<'a> {
     schedule: Schedule,
     /// Label smoothing of the training loss (0: none).
     label_smoothing: f64,
+    /// `--teacher` and its settings (the run's, with --resume).
+    distill: Option<Distillation>,
+    /// Its targets, made once the training meshes are known.
+    teacher: Option<Teacher>,
     history: Vec<EpochMetrics>,
     /// Best score so far (the one in `best/`).
     best: Option<f64>,
@@ -281,6 +326,8 @@ impl<'a> Run<'a> {
             augment: args.augment_settings(),
             schedule: args.schedule.unwrap_or_default(),
             label_smoothing: args.label_smoothing.unwrap_or(0.0),
+            distill: args.distillation(),
+            teacher: None,
             history: Vec::new(),
             best: None,
             start_epoch: 0,
@@ -302,6 +349,8 @@ impl<'a> Run<'a> {
             );
             return Ok(None);
         }
+        // Before the announcement: a teacher that does not fit is refused in one line.
+        run.teacher = run.distill.clone().map(|d| run.label_teacher(d)).transpose()?;
         run.announce();
         Ok(Some(run))
     }
@@ -322,6 +371,7 @@ impl<'a> Run<'a> {
         self.augment = st.augment;
         self.schedule = st.schedule;
         self.label_smoothing = st.label_smoothing;
+        self.distill = st.distill.clone();
         self.start_epoch = st.epoch;
         self.history = read_history(&self.args.out.join(METRICS_FILE), st.epoch)?;
         let best_state = self.best_dir.join(STATE_FILE);
@@ -354,6 +404,28 @@ impl<'a> Run<'a> {
             .filter(|i| self.val_idx.binary_search(i).is_err())
             .collect();
         Ok(())
+    }
+
+    /// The teacher's targets on the training meshes (`--teacher`).
+    fn label_teacher(&self, settings: Distillation) -> Result<Teacher> {
+        let t0 = Instant::now();
+        let loaded = crate::builtin::load_model(&settings.teacher, &self.device)?;
+        let teacher = Teacher::label(
+            settings,
+            &loaded,
+            &self.info.classes,
+            &self.samples,
+            &self.train_idx,
+            &self.device,
+            &self.workers,
+        )?;
+        eprintln!(
+            "met: teacher {} labelled the {} training meshes in {:.1} s",
+            loaded.origin,
+            self.train_idx.len(),
+            t0.elapsed().as_secs_f64()
+        );
+        Ok(teacher)
     }
 
     fn announce(&self) {
@@ -474,6 +546,7 @@ impl<'a> Run<'a> {
             schedule: self.schedule,
             epochs: Some(self.epochs),
             label_smoothing: self.label_smoothing,
+            distill: self.distill.clone(),
         };
         // metrics.jsonl first: a kill before `last/` is replaced re-runs this epoch and
         // `read_history` drops the line again.
@@ -526,6 +599,7 @@ impl<'a> Run<'a> {
                 seed: self.seed,
                 epoch,
                 label_smoothing: self.label_smoothing,
+                teacher: self.teacher.as_ref(),
             };
             let out = step.gradients(&bundles, batch, self.opt.step + 1)?;
             self.check_step(&out, batch, epoch)?;

@@ -2,6 +2,7 @@
 //! `metrics.jsonl`.
 
 use super::optim::{AdamWParams, Schedule};
+use super::teacher::Distillation;
 use crate::augment::AugmentSettings;
 use crate::error::{Error, Result};
 use std::path::Path;
@@ -38,6 +39,9 @@ pub struct TrainState {
     /// `--label-smoothing` of the training loss (runs from before it: 0, none).
     #[serde(default)]
     pub label_smoothing: f64,
+    /// `--teacher` and its settings (runs from before it, or without: none).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub distill: Option<Distillation>,
 }
 
 /// One line of `metrics.jsonl`.

@@ -4,6 +4,7 @@
 //! order. A step therefore gives the same numbers whatever `--jobs` is and whatever else runs.
 
 use super::optim::GradAccumulator;
+use super::teacher::Teacher;
 use crate::augment::{augment, AugmentSettings};
 use crate::bundle::Bundle;
 use crate::data;
@@ -28,6 +29,8 @@ pub struct Step<'a> {
     pub epoch: usize,
     /// Label smoothing of the loss (0: none).
     pub label_smoothing: f64,
+    /// Distillation targets of the training meshes (`ids` index them).
+    pub teacher: Option<&'a Teacher>,
 }
 
 /// Summed gradients of one batch, and what the epoch's metrics need.
@@ -136,8 +139,7 @@ impl Step<'_> {
         let logits = self
             .model
             .forward_with(&input, self.attention, Some(&rng))?;
-        let loss =
-            data::smoothed_cross_entropy(&logits, &targets, self.label_smoothing)?.sum_all()?;
+        let loss = self.loss(&logits, &targets, ids)?;
         let value = loss.to_scalar::<f32>()? as f64;
         let predicted = data::argmax_rows(&logits)?;
         if !value.is_finite() {
@@ -161,6 +163,20 @@ impl Step<'_> {
             meshes: targets.meshes,
             predicted,
         })
+    }
+
+    /// loss: [] summed over the micro-batch's meshes: the labels' term (smoothed by
+    /// `label_smoothing`), mixed with the teacher's by its weight when there is one.
+    /// logits: [B, N, C]
+    fn loss(&self, logits: &Tensor, targets: &data::Targets, ids: &[usize]) -> Result<Tensor> {
+        let labels = data::smoothed_cross_entropy(logits, targets, self.label_smoothing)?;
+        let Some(teacher) = self.teacher else {
+            return Ok(labels.sum_all()?);
+        };
+        let d = &teacher.settings;
+        let soft = teacher.targets(ids)?;
+        let taught = data::soft_cross_entropy(logits, &soft, &targets.weights, d.temperature)?;
+        Ok(((labels * (1.0 - d.weight))? + (taught * d.weight)?)?.sum_all()?)
     }
 
     /// Seed of one mesh's draws of one kind in one step.
