@@ -492,6 +492,17 @@ cp "$WORK/runs/human_seg_wide/metrics.jsonl" "$WORK/runs/human_seg_hks/metrics.j
 #   "$MET" train --data "$WORK/prep/coseg_chairs" --out "$WORK/runs/coseg_chairs_ls01" "${base[@]}" \
 #     --rotate up --stretch 0.15 --epochs 80 --label-smoothing 0.1 -j 1
 #
+# THE PAPER PRESET AND DISTILLATION on vases (session 19, met at 0788a6c, -j 2, alone), not
+# chosen: the paper preset at lr 2e-4 (60 epochs, stopped after 50) 95.23% (epoch 33), a
+# born-again student (--teacher vases --distill 0.5 --distill-temperature 2, the shipped recipe
+# otherwise) 95.20% (epoch 97), against 95.94% (the rule: 0.3 points above).
+# results/coseg_vases_paper_distill_validation.txt.
+#   "$MET" train --data "$WORK/prep/coseg_vases" --out "$WORK/runs/coseg_vases_paper" \
+#     --preset paper --lr 2e-4 --batch-size 4 --micro-batch 2 --schedule cosine --seed 0 \
+#     --rotate up --stretch 0.15 --epochs 60 -j 2
+#   "$MET" train --data "$WORK/prep/coseg_vases" --out "$WORK/runs/coseg_vases_kd_self" "${base[@]}" \
+#     --rotate up --stretch 0.15 --epochs 150 -j 2 --teacher vases --distill 0.5 --distill-temperature 2
+#
 # SMOOTHING (met at 22191d0, chosen with the human pair of 16 eigenvectors, the built-in then;
 # the 32-eigenvector pair above gains as much, 84.33% -> 85.45%): the class probabilities smoothed over
 # each mesh before the labels are read off (`--smooth K`, `--smooth-crease S`), on validation
