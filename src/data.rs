@@ -317,6 +317,10 @@ mod tests {
         let z = (1.0 + 0.5f32.exp()).ln();
         let (l0, l1) = (-z, 0.5 - z);
         let want = 4.0 * (0.5 * 2f32.ln() + 0.5 * -(0.3 * l0 + 0.7 * l1));
-        assert!((loss(&soft, 2.0) - want).abs() < 1e-5, "{} vs {want}", loss(&soft, 2.0));
+        assert!(
+            (loss(&soft, 2.0) - want).abs() < 1e-5,
+            "{} vs {want}",
+            loss(&soft, 2.0)
+        );
     }
 }

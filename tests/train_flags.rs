@@ -309,7 +309,10 @@ fn teacher_targets_enter_the_loss_and_resume_keeps_them() {
         "--distill-temperature",
         "3",
     ];
-    met(&strs(&with(&run, &[&taught[..], &["--stop-at", "1"]].concat())));
+    met(&strs(&with(
+        &run,
+        &[&taught[..], &["--stop-at", "1"]].concat(),
+    )));
     let s = state(&run);
     assert_eq!(s["distill"]["teacher"], t);
     assert_eq!(s["distill"]["weight"], 0.7);
@@ -341,7 +344,10 @@ fn teacher_targets_enter_the_loss_and_resume_keeps_them() {
 
     let fresh = tmp.path().join("fresh");
     let err = met_refused(&strs(&with(&fresh, &["--distill", "0.5"])));
-    assert!(err.trim().lines().count() == 1 && err.contains("give --teacher"), "{err}");
+    assert!(
+        err.trim().lines().count() == 1 && err.contains("give --teacher"),
+        "{err}"
+    );
     // The built-in chairs model has 3 classes, the vases 4.
     let err = met_refused(&strs(&with(&fresh, &["--teacher", "chairs"])));
     assert!(

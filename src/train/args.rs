@@ -167,6 +167,11 @@ impl TrainArgs {
         })
     }
 
+    /// Whether any flag of the distillation was given (with --resume: must match the run's).
+    pub(super) fn distill_flags_given(&self) -> bool {
+        self.teacher.is_some() || self.distill.is_some() || self.distill_temperature.is_some()
+    }
+
     /// Whether any flag of the augmentation was given (with --resume: must match the run's).
     pub(super) fn augment_flags_given(&self) -> bool {
         self.no_augment
@@ -221,7 +226,11 @@ fn parse_label_smoothing(s: &str) -> std::result::Result<f64, String> {
 
 /// `--distill`: the teacher's share of the loss, above none and at most all of it.
 fn parse_distill(s: &str) -> std::result::Result<f64, String> {
-    parse_in(s, f64::MIN_POSITIVE..=1.0, "a share above 0, at most 1 (the teacher's term only)")
+    parse_in(
+        s,
+        f64::MIN_POSITIVE..=1.0,
+        "a share above 0, at most 1 (the teacher's term only)",
+    )
 }
 
 /// `--distill-temperature`: a softmax temperature in a range that keeps it finite.

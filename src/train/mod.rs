@@ -134,8 +134,13 @@ fn refuse_changed_settings(args: &TrainArgs, st: &TrainState) -> Result<()> {
             format!("{}, not {eps}", st.label_smoothing),
         );
     }
-    if let Some(asked) = asked_distillation(args, st.distill.as_ref()) {
-        if Some(&asked) != st.distill.as_ref() {
+    if args.distill_flags_given() {
+        // A run without a teacher keeps none: any distillation flag asks for another run.
+        let kept = st
+            .distill
+            .as_ref()
+            .is_some_and(|run| asked_distillation(args, run) == *run);
+        if !kept {
             let run = st.distill.as_ref().map_or("none".to_owned(), |d| {
                 serde_json::to_string(d).unwrap_or_default()
             });
@@ -149,27 +154,13 @@ fn refuse_changed_settings(args: &TrainArgs, st: &TrainState) -> Result<()> {
     Ok(())
 }
 
-/// The distillation the flags ask for on --resume, the run's settings filling in the flags not
-/// given; None when no flag of it was given.
-fn asked_distillation(args: &TrainArgs, run: Option<&Distillation>) -> Option<Distillation> {
-    if args.teacher.is_none() && args.distill.is_none() && args.distill_temperature.is_none() {
-        return None;
-    }
-    let Some(run) = run else {
-        // A run without a teacher: whatever was asked differs from it.
-        return Some(args.distillation().unwrap_or(Distillation {
-            teacher: String::new(),
-            weight: args.distill.unwrap_or(teacher::DEFAULT_WEIGHT),
-            temperature: args
-                .distill_temperature
-                .unwrap_or(teacher::DEFAULT_TEMPERATURE),
-        }));
-    };
-    Some(Distillation {
+/// The distillation the flags ask for on --resume: the run's, with the flags given in place.
+fn asked_distillation(args: &TrainArgs, run: &Distillation) -> Distillation {
+    Distillation {
         teacher: args.teacher.clone().unwrap_or_else(|| run.teacher.clone()),
         weight: args.distill.unwrap_or(run.weight),
         temperature: args.distill_temperature.unwrap_or(run.temperature),
-    })
+    }
 }
 
 /// The meshes of `split`, refused when none has a labelled face (`purpose`: "to train on").
@@ -350,7 +341,11 @@ impl<'a> Run<'a> {
             return Ok(None);
         }
         // Before the announcement: a teacher that does not fit is refused in one line.
-        run.teacher = run.distill.clone().map(|d| run.label_teacher(d)).transpose()?;
+        run.teacher = run
+            .distill
+            .clone()
+            .map(|d| run.label_teacher(d))
+            .transpose()?;
         run.announce();
         Ok(Some(run))
     }

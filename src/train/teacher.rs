@@ -60,7 +60,9 @@ impl Teacher {
             )));
         }
         for &i in train_idx {
-            loaded.info.check_fits(&samples[i].bundle, &samples[i].path)?;
+            loaded
+                .info
+                .check_fits(&samples[i].bundle, &samples[i].path)?;
         }
         let chunks: Vec<&[usize]> = train_idx.chunks(TEACHER_MICRO).collect();
         let mut soft = vec![None; samples.len()];
