@@ -87,7 +87,8 @@ train coseg_vases "${base[@]}" --rotate up --stretch 0.15 --epochs 150
 # 96.57% (best epoch 44) against 95.94%; mean of epochs 101-150 95.50% against 95.18%. It holds
 # out the same 15 meshes as the run above (its state.json's list, as a split `val` of its own),
 # so the two train on the same 237. Test: 96.41% against 95.44%. --lambda 16 (stopped at epoch
-# 56): 95.40% (epoch 31). results/coseg_lambda_validation.txt.
+# 56): 95.40% (epoch 31); --lambda 2 (150 epochs, resumed once): 96.36% (47), not chosen.
+# results/coseg_lambda_validation.txt.
 fixed_val() { # prepared data, run whose validation meshes to hold out, output
   python3 - "$1" "$2/best/state.json" "$3" <<'PY'
 import json, os, sys
