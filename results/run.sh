@@ -536,6 +536,16 @@ cp "$WORK/runs/human_seg_wide/metrics.jsonl" "$WORK/runs/human_seg_hks/metrics.j
 #   "$MET" train --data "$WORK/prep/coseg_vases" --out "$WORK/runs/coseg_vases_kd_self" "${base[@]}" \
 #     --rotate up --stretch 0.15 --epochs 150 -j 2 --teacher vases --distill 0.5 --distill-temperature 2
 #
+# LAMBDA 4 ON HUMAN (session 21, met at ef9728d, -j 1, beside another run, ~56-70 s an epoch),
+# not chosen: the seed-0 HKS member's val run above on data prepared with --lambda 4 too. Rule
+# fixed first: 1 point over the recorded lambda-8 run, with the shipped flags and as trained.
+# Epoch 43 with the shipped flags 84.80% against 85.99%; mean of epochs 30-43 as trained 86.56%
+# against 86.17%. results/human_seg/lambda_validation.txt has the commands and every epoch.
+#
+# VIEW AVERAGING on the COSEG built-ins (session 21): --headings 4 / 8 at test time, not chosen
+# (vases 96.78% against 96.57%, chairs 99.16% against 99.11%, aliens 98.29% against 98.77%);
+# two-run ensembles with the label-smoothing runs neither. results/coseg_tta_validation.txt.
+#
 # SMOOTHING (met at 22191d0, chosen with the human pair of 16 eigenvectors, the built-in then;
 # the 32-eigenvector pair above gains as much, 84.33% -> 85.45%): the class probabilities smoothed over
 # each mesh before the labels are read off (`--smooth K`, `--smooth-crease S`), on validation
