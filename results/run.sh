@@ -105,6 +105,16 @@ PY
 fixed_val "$WORK/prep/coseg_vases_l4" "$WORK/runs/coseg_vases" "$WORK/prep/coseg_vases_l4_fv"
 "$MET" train --data "$WORK/prep/coseg_vases_l4_fv" --out "$WORK/runs/coseg_vases_l4" "${base[@]}" \
   --rotate up --stretch 0.15 --epochs 150 --val-split val -j 1
+# A SECOND SEED (session 21, met at ef9728d, -j 1, beside another run, ~30 s an epoch): the same
+# with --seed 1 (best 96.13%, epoch 56), and the mean of the two as the vases built-in, chosen on
+# validation with a rule fixed first (0.3 points over the single model, 96.87%): 96.89%. Test:
+# 97.02% against 96.41%. results/coseg_tta_validation.txt.
+base1=(--preset small --lr 5e-4 --batch-size 4 --micro-batch 2 --schedule cosine --seed 1)
+"$MET" train --data "$WORK/prep/coseg_vases_l4_fv" --out "$WORK/runs/coseg_vases_l4_s1" "${base1[@]}" \
+  --rotate up --stretch 0.15 --epochs 150 --val-split val -j 1
+target/release/examples/make_ensemble --out "$WORK/runs/coseg_vases_l4_pair/ensemble" \
+  "$WORK/runs/coseg_vases_l4/best" "$WORK/runs/coseg_vases_l4_s1/best"
+cp "$WORK/runs/coseg_vases_l4/metrics.jsonl" "$WORK/runs/coseg_vases_l4_pair/metrics.jsonl"   # member 0's, for export.sh
 # The same on aliens (stopped at epoch 111 of 150) and chairs (80 epochs), not chosen: aliens
 # 97.59% with --smooth 64 --smooth-crease 0.1 against 98.77%, chairs 98.78% against 99.11%:
 #   for set in coseg_aliens coseg_chairs; do        (once each set's shipped run is trained)
@@ -295,7 +305,6 @@ target/release/examples/make_ensemble --out "$WORK/runs/human_fd_ens" \
 "$MET" prep "$yup" -o "$WORK/prep/human_e32" --eigenvectors 32
 target/release/examples/split_family --data "$WORK/prep/human_e32" --out "$WORK/prep/human_e32_fd" \
   --prefix adobe__ --name val_adobe
-base1=(--preset small --lr 5e-4 --batch-size 4 --micro-batch 2 --schedule cosine --seed 1)
 e32=(--rotate up --stretch 0.15 --config '{"dropout": 0.3}' --epochs 100 -j 1)
 e32fd=(--data "$WORK/prep/human_e32_fd" --val-split val_adobe "${e32[@]}" --keep-epochs --stop-at 50)
 "$MET" train "${e32fd[@]}" "${base[@]}" --out "$WORK/runs/human_e32_fd_s0"
@@ -566,7 +575,13 @@ cp "$WORK/runs/human_seg_wide/metrics.jsonl" "$WORK/runs/human_seg_hks/metrics.j
 # metrics.jsonl, and the built-in models (f16, checked against f32 on the test split).
 cargo build --release --example export_builtin
 results/export.sh coseg_chairs chairs "COSEG chairs (large set): back, seat, legs" back,seat,legs 80 "see results/run.sh (coseg_chairs)" "$WORK"
-RUN=coseg_vases_l4 PREP=coseg_vases_l4 results/export.sh coseg_vases vases "COSEG vases (large set): four parts, top to bottom" - 150 "see results/run.sh (coseg_vases)" "$WORK"
+RUN=coseg_vases_l4_pair PREP=coseg_vases_l4 CHECKPOINT=ensemble PRESET="small (two seeds)" results/export.sh coseg_vases vases \
+  "COSEG vases (large set): four parts, top to bottom; the mean of two models" - 150 "see results/run.sh (coseg_vases)" "$WORK"
+cp "$WORK/runs/coseg_vases_l4_s1/metrics.jsonl" results/coseg_vases/metrics_member1.jsonl
+# Member 1 of vases stays in f32, the reference tests/builtin_models.rs holds its f16 conversion
+# to (the 40 MB budget has room for one small model in f32; until session 21 that was member 1
+# of human, in results/human_seg/f32_member1):
+cp "$WORK/runs/coseg_vases_l4_s1/best/model.safetensors" models/vases/1/model.safetensors
 SMOOTH=64 SMOOTH_CREASE=0.1 results/export.sh coseg_aliens aliens "COSEG tele-aliens: four parts" - 150 "see results/run.sh (coseg_aliens)" "$WORK"
 # The human model labels each mesh as the mean over 4 headings (HEADINGS=4, its default
 # --headings): labels that do not depend on heading. On the old validation split, with the
@@ -578,6 +593,3 @@ RUN=human_seg_hks PREP=human_e32_h16 CHECKPOINT=ensemble UP=auto HEADINGS=4 UP_S
   "head,hand,lower arm,upper arm,torso,upper leg,lower leg,foot" 49 "see results/run.sh (human_seg)" "$WORK"
 cp "$WORK/runs/human_seg_e32h16/metrics.jsonl" results/human_seg/metrics_member1.jsonl
 cp "$WORK/runs/human_seg_e32h16_s1/metrics.jsonl" results/human_seg/metrics_member2.jsonl
-# The f32 weights of member 1, which tests/builtin_models.rs holds its f16 copy to (the 40 MB
-# budget has room for one small member in f32, not the ensemble's three):
-rm -rf results/human_seg/f32_member1 && cp -r "$WORK/runs/human_seg_e32h16/last" results/human_seg/f32_member1

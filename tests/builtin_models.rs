@@ -655,32 +655,47 @@ fn weight_bytes(dir: &Path) -> u64 {
     total
 }
 
-/// The repository's model weights (the f16 built-ins and the f32 copy the test below holds
-/// them to) stay under 40 MB in all.
+/// The repository's model weights (the built-ins, f16 but for one f32 member, and any weights
+/// under results/) stay under 40 MB in all.
 #[test]
 fn model_weights_fit_the_40_mb_budget() {
     let bytes = weight_bytes(&root().join("models")) + weight_bytes(&root().join("results"));
     assert!(bytes < 40_000_000, "{bytes} bytes of model weights");
 }
 
-/// The default model is an ensemble of three; the 40 MB budget for model weights holds one
-/// member in f32 beside the f16 built-ins: member 1 (a small-preset model), in
-/// results/human_seg/f32_member1. The whole ensemble, and the other three models, were
-/// compared with f32 on their test splits at export (see `met_models_lists_the_four`).
+/// Every built-in is stored in f16 but member 1 of `vases`, kept in f32: the 40 MB budget for
+/// model weights holds one small model in f32 beside the f16 ones. Converted to f16 the way
+/// `met::builtin::export` converts every other model, it must give the same labels on >= 99.9%
+/// of the faces of the vases fixtures. (Each model's f16 copy was also compared with its f32
+/// run on the test split at export: `f16_label_agreement` in its card.json.)
 #[test]
-fn f16_human_labels_equal_f32_labels() {
-    let f32_dir = root().join("results/human_seg/f32_member1");
+fn f16_labels_equal_f32_labels() {
+    let f32_dir = root().join("models/vases/1");
+    let bytes = std::fs::read(f32_dir.join("model.safetensors")).unwrap();
+    let stored = safetensors::SafeTensors::deserialize(&bytes).unwrap();
+    assert!(
+        stored
+            .tensors()
+            .iter()
+            .all(|(_, t)| t.dtype() == safetensors::Dtype::F32),
+        "models/vases/1 is the f32 reference"
+    );
     let tmp = tempfile::tempdir().unwrap();
-    let data = prep("human_seg", tmp.path());
+    let data = prep("coseg_vases", tmp.path());
+    let card = std::fs::read_to_string(root().join("models/vases/card.json")).unwrap();
+    let card: met::builtin::Card = serde_json::from_str(&card).unwrap();
+    let half = tmp.path().join("half");
+    met::builtin::export(&f32_dir, None, &card, &half).unwrap();
+    let half_bytes = std::fs::read(half.join("model.safetensors")).unwrap();
+    let half_stored = safetensors::SafeTensors::deserialize(&half_bytes).unwrap();
+    assert!(half_stored
+        .tensors()
+        .iter()
+        .all(|(_, t)| t.dtype() == safetensors::Dtype::F16));
     let device = candle_core::Device::Cpu;
     let a = met::ensemble::load(&f32_dir, &device).unwrap();
-    let mut human = met::builtin::find("human").unwrap().load(&device).unwrap();
-    assert_eq!((a.members.len(), human.members.len()), (1, 3));
-    let b = met::checkpoint::LoadedModel {
-        info: a.info.clone(),
-        members: vec![human.members.swap_remove(1)],
-        origin: "member 1 of the built-in human".into(),
-    };
+    let b = met::ensemble::load(&half, &device).unwrap();
+    assert_eq!((a.members.len(), b.members.len()), (1, 1));
     let prepared = met::data::PreparedData::open(&data).unwrap();
     let mut samples = prepared.load_split("test").unwrap();
     samples.extend(prepared.load_split("train").unwrap());
