@@ -1,6 +1,7 @@
 //! Built-in models: the trained models of `models/<name>/` are compiled into the binary
-//! (build.rs), with f16 weights, so `met predict mesh.obj -o labels.json` works with nothing
-//! but the binary. `--model NAME` picks one, `--model DIR` a trained model directory instead.
+//! (build.rs), with f16 weights (but member 1 of `vases`, kept in f32 as the reference of
+//! the f16 test in tests/builtin_models.rs), so `met predict mesh.obj -o labels.json` works
+//! with nothing but the binary. `--model NAME` picks one, `--model DIR` a trained model directory instead.
 
 use crate::checkpoint::{self, LoadedModel, ModelInfo};
 use crate::error::{Error, Result};

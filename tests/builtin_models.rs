@@ -199,15 +199,8 @@ fn human_builtin_labels_its_training_fixture_meshes() {
 fn every_builtin_labels_a_large_mesh() {
     let tmp = tempfile::tempdir().unwrap();
     let mesh = root().join("fixtures/coseg_original_sample/chairs/shapes/2.off");
-    let text = std::fs::read_to_string(&mesh).unwrap();
-    let counts: Vec<usize> = text
-        .lines()
-        .nth(1)
-        .unwrap()
-        .split_whitespace()
-        .take(2)
-        .map(|x| x.parse().unwrap())
-        .collect();
+    let input = met::mesh::load(&mesh).unwrap();
+    let counts = [input.vertices.len(), input.faces.len()];
     assert!(counts[0] > 1200, "a mesh over the vertex limit: {counts:?}");
     for (name, _) in MODELS {
         let out = tmp.path().join(format!("{name}.json"));
@@ -671,27 +664,16 @@ fn model_weights_fit_the_40_mb_budget() {
 #[test]
 fn f16_labels_equal_f32_labels() {
     let f32_dir = root().join("models/vases/1");
-    let bytes = std::fs::read(f32_dir.join("model.safetensors")).unwrap();
-    let stored = safetensors::SafeTensors::deserialize(&bytes).unwrap();
     assert!(
-        stored
-            .tensors()
-            .iter()
-            .all(|(_, t)| t.dtype() == safetensors::Dtype::F32),
+        stored_as(&f32_dir, safetensors::Dtype::F32),
         "models/vases/1 is the f32 reference"
     );
     let tmp = tempfile::tempdir().unwrap();
     let data = prep("coseg_vases", tmp.path());
-    let card = std::fs::read_to_string(root().join("models/vases/card.json")).unwrap();
-    let card: met::builtin::Card = serde_json::from_str(&card).unwrap();
+    let card = met::builtin::find("vases").unwrap().card().unwrap();
     let half = tmp.path().join("half");
     met::builtin::export(&f32_dir, None, &card, &half).unwrap();
-    let half_bytes = std::fs::read(half.join("model.safetensors")).unwrap();
-    let half_stored = safetensors::SafeTensors::deserialize(&half_bytes).unwrap();
-    assert!(half_stored
-        .tensors()
-        .iter()
-        .all(|(_, t)| t.dtype() == safetensors::Dtype::F16));
+    assert!(stored_as(&half, safetensors::Dtype::F16));
     let device = candle_core::Device::Cpu;
     let a = met::ensemble::load(&f32_dir, &device).unwrap();
     let b = met::ensemble::load(&half, &device).unwrap();
@@ -702,6 +684,13 @@ fn f16_labels_equal_f32_labels() {
     let bundles: Vec<&met::bundle::Bundle> = samples.iter().map(|s| &s.bundle).collect();
     let agreement = met::builtin::label_agreement(&a, &b, &bundles, &device).unwrap();
     assert!(agreement >= 0.999, "{agreement}");
+}
+
+/// Whether every tensor of the model directory `dir`'s weights is stored as `dtype`.
+fn stored_as(dir: &Path, dtype: safetensors::Dtype) -> bool {
+    let bytes = std::fs::read(dir.join("model.safetensors")).unwrap();
+    let stored = safetensors::SafeTensors::deserialize(&bytes).unwrap();
+    stored.tensors().iter().all(|(_, t)| t.dtype() == dtype)
 }
 
 /// `--up-score shares` needs the class shares of the training area in the model's
