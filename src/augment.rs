@@ -14,6 +14,7 @@ use crate::bundle::Bundle;
 use crate::orient::TO_Y_UP;
 use rand::Rng;
 
+pub mod jitter;
 pub mod warp;
 
 /// Which random rotation training applies to each mesh.
@@ -81,6 +82,10 @@ pub struct AugmentSettings {
     /// on an axis, and a model that leans less on the exact vertical.
     #[serde(default)]
     pub tilt: f32,
+    /// After the bend, every vertex moved by Gaussian noise of this many mean edge lengths
+    /// per coordinate (0: none; [`jitter`]): other tessellations and surface noise.
+    #[serde(default)]
+    pub jitter: f32,
 }
 
 impl Default for AugmentSettings {
@@ -94,6 +99,7 @@ impl Default for AugmentSettings {
             stretch: 0.0,
             warp: 0.0,
             tilt: 0.0,
+            jitter: 0.0,
         }
     }
 }
@@ -109,6 +115,7 @@ impl AugmentSettings {
             && self.stretch == 0.0
             && self.warp == 0.0
             && self.tilt == 0.0
+            && self.jitter == 0.0
     }
 }
 
@@ -199,6 +206,9 @@ pub fn augment(bundle: &mut Bundle, settings: &AugmentSettings, rng: &mut impl R
     }
     if settings.warp > 0.0 {
         warp::random_warp(bundle, settings.warp, rng);
+    }
+    if settings.jitter > 0.0 {
+        jitter::random_jitter(bundle, settings.jitter, rng);
     }
     if settings.tilt > 0.0 {
         rotate(bundle, &random_tilt(settings.tilt, rng));
@@ -398,6 +408,7 @@ mod tests {
             stretch: 0.0,
             warp: 0.0,
             tilt: 0.0,
+            jitter: 0.0,
         };
         let mut turned = 0;
         for _ in 0..20 {

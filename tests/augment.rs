@@ -191,6 +191,16 @@ fn augmentation_keeps_normals_and_eigenvector_columns() {
         augment(&mut tilted, &with_tilt, &mut rng4);
         check(&tilted);
         assert_ne!(tilted.features, bent.features, "--tilt moved nothing");
+        // ... and with --jitter they follow the moved triangles.
+        let mut jittered = orig.clone();
+        let with_jitter = AugmentSettings {
+            jitter: 0.2,
+            ..with_tilt
+        };
+        let mut rng5 = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        augment(&mut jittered, &with_jitter, &mut rng5);
+        check(&jittered);
+        assert_ne!(jittered.features, tilted.features, "--jitter moved nothing");
         for e in 12..d {
             let col = |x: &Bundle| -> Vec<f32> {
                 x.features
@@ -238,6 +248,7 @@ fn stretch_changes_proportions_within_its_range() {
         stretch: 0.2,
         warp: 0.0,
         tilt: 0.0,
+        jitter: 0.0,
     };
     let mut spread = 0.0f64;
     for seed in 0..6 {
@@ -256,4 +267,40 @@ fn stretch_changes_proportions_within_its_range() {
             .max(f.iter().cloned().fold(0.0, f64::max) - f.iter().cloned().fold(9.0, f64::min));
     }
     assert!(spread > 0.05, "axes scaled alike: {spread}");
+}
+
+/// `--jitter` moves each vertex of a real chair once: faces that shared a corner share it
+/// after, and the noise is the asked share of an edge.
+#[test]
+fn jitter_keeps_the_mesh_closed() {
+    let orig = chair();
+    let mut b = orig.clone();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+    met::augment::jitter::random_jitter(&mut b, 0.1, &mut rng);
+    let d = b.feature_dim();
+    let mut seen: std::collections::HashMap<i64, [f32; 3]> = Default::default();
+    let mut sq = 0.0f64;
+    for (i, (r, o)) in b
+        .features
+        .chunks_exact(d)
+        .zip(orig.features.chunks_exact(d))
+        .take(b.num_faces())
+        .enumerate()
+    {
+        for c in 0..3 {
+            let p = [r[3 * c], r[3 * c + 1], r[3 * c + 2]];
+            assert_eq!(
+                *seen.entry(b.faces[3 * i + c]).or_insert(p),
+                p,
+                "face {i} corner {c}"
+            );
+            sq += (0..3)
+                .map(|k| ((p[k] - o[3 * c + k]) as f64).powi(2))
+                .sum::<f64>();
+        }
+    }
+    // Root mean square per coordinate against 0.1 mean edge lengths.
+    let rms = (sq / (9 * b.num_faces()) as f64).sqrt();
+    let want = 0.1 * met::augment::jitter::mean_edge_length(&orig) as f64;
+    assert!((rms / want - 1.0).abs() < 0.1, "rms {rms} against {want}");
 }

@@ -150,6 +150,16 @@ fn bad_flags() {
     ]);
     assert_fails_with(&o, &["--tilt", "give 0 (none) to 90 degrees"]);
     assert_eq!(o.status.code(), Some(2), "clap's usage status");
+    let o = met(&[
+        "train",
+        "--data",
+        s(&data),
+        "--out",
+        s(&out),
+        "--jitter",
+        "0.8",
+    ]);
+    assert_fails_with(&o, &["--jitter", "give 0 (none) to 0.5 mean edge lengths"]);
     // clap's other refusals are folded onto one line too.
     let o = met(&["predict"]);
     assert_fails_with(

@@ -98,16 +98,23 @@ pub fn warp(bundle: &mut Bundle, waves: &[Wave]) {
         for (v, p) in after.iter().enumerate() {
             row[3 * v..3 * v + 3].copy_from_slice(p);
         }
-        let n = face_normal(&after);
-        let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
-        if len > 0.0 {
-            // The side of the stored normal: the rows' vertex order need not be the normal's.
-            let side = face_normal(&before);
-            let old = &row[9..12];
-            let agrees = side[0] * old[0] + side[1] * old[1] + side[2] * old[2] >= 0.0;
-            let s = if agrees { 1.0 } else { -1.0 } / len;
-            row[9..12].copy_from_slice(&n.map(|x| x * s));
-        }
+        set_moved_normal(row, &before, &after);
+    }
+}
+
+/// A feature row's normal (columns 9..12) after its triangle moved from `before` to `after`:
+/// the moved triangle's unit normal, on the side the stored normal was (kept where the moved
+/// triangle is degenerate).
+pub(super) fn set_moved_normal(row: &mut [f32], before: &[[f32; 3]; 3], after: &[[f32; 3]; 3]) {
+    let n = face_normal(after);
+    let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
+    if len > 0.0 {
+        // The side of the stored normal: the rows' vertex order need not be the normal's.
+        let side = face_normal(before);
+        let old = &row[9..12];
+        let agrees = side[0] * old[0] + side[1] * old[1] + side[2] * old[2] >= 0.0;
+        let s = if agrees { 1.0 } else { -1.0 } / len;
+        row[9..12].copy_from_slice(&n.map(|x| x * s));
     }
 }
 

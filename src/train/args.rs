@@ -118,6 +118,11 @@ pub struct TrainArgs {
     /// that cap (default 0: none), for data that does not stand exactly on an axis.
     #[arg(long, value_name = "DEG", value_parser = parse_tilt)]
     pub tilt: Option<f32>,
+    /// Random vertex noise: every vertex moved by a Gaussian offset of J x the mesh's mean
+    /// edge length per coordinate (default 0: none), for meshes tessellated or scanned
+    /// otherwise than the training set's.
+    #[arg(long, value_name = "J", value_parser = parse_jitter)]
+    pub jitter: Option<f32>,
     /// Keep the sign of every eigenvector column (default: each flipped with probability 1/2).
     #[arg(long)]
     pub no_eigen_flip: bool,
@@ -152,6 +157,7 @@ impl TrainArgs {
             stretch: self.stretch.unwrap_or(0.0),
             warp: self.warp.unwrap_or(0.0),
             tilt: self.tilt.unwrap_or(0.0),
+            jitter: self.jitter.unwrap_or(0.0),
         };
         (!s.is_identity()).then_some(s)
     }
@@ -182,6 +188,7 @@ impl TrainArgs {
             || self.stretch.is_some()
             || self.warp.is_some()
             || self.tilt.is_some()
+            || self.jitter.is_some()
     }
 }
 
@@ -216,6 +223,11 @@ fn parse_warp(s: &str) -> std::result::Result<f32, String> {
 /// `--tilt`: degrees off the up axis, at most a right angle.
 fn parse_tilt(s: &str) -> std::result::Result<f32, String> {
     parse_in(s, 0.0..=90.0, "0 (none) to 90 degrees")
+}
+
+/// `--jitter`: noise well under an edge, so that triangles rarely fold over.
+fn parse_jitter(s: &str) -> std::result::Result<f32, String> {
+    parse_in(s, 0.0..=0.5, "0 (none) to 0.5 mean edge lengths")
 }
 
 /// `--label-smoothing`: a share of the target moved off the label, less than all of it.
