@@ -470,6 +470,14 @@ cp "$WORK/runs/human_seg_wide/metrics.jsonl" "$WORK/runs/human_seg_hks/metrics.j
 #   "$MET" train --data "$WORK/prep/coseg_chairs" --out "$WORK/runs/coseg_chairs_s30w" "${base[@]}" \
 #     --rotate up --stretch 0.3 --warp 0.1 --epochs 80 -j 2
 #
+# VERTEX JITTER (session 22, met at eef7240, -j 1, two or three runs side by side, ~25-50 s an
+# epoch), not chosen anywhere: each set's shipped recipe with --jitter 0.1 (Gaussian noise of
+# 0.1 mean edge lengths per vertex coordinate) on the shipped validation meshes, rules fixed
+# first (0.3 points over the shipped model; human: +1.0 on both of session 21's measures).
+# vases 95.29% (bar 96.87), aliens 97.37% smoothed (99.07), chairs 98.44% (99.41); human
+# seed-0 HKS member, epoch 43 with the shipped flags 85.70% (86.99), mean of epochs 30-43 as
+# trained 86.41% (87.17). Every figure and the commands: results/jitter_validation.txt.
+#
 # WEIGHT AVERAGING, A HALF-WIDTH MODEL, WEIGHT DECAY 0.1 on the COSEG sets (met at c807c43,
 # -j 1, two runs side by side; chairs -j 2 alone), not chosen: the shipped recipe rerun with
 # --keep-epochs, and the means of its epochs 51-150, 76-150 and 51-100 (chairs 27-80, 41-80,
