@@ -162,45 +162,28 @@ fn augmentation_keeps_normals_and_eigenvector_columns() {
         };
         augment(&mut b, &settings, &mut rng);
         check(&b);
-        // With --stretch the normals still follow the (now sheared) faces.
-        let mut stretched = orig.clone();
-        let with_stretch = AugmentSettings {
-            stretch: 0.3,
-            ..settings
-        };
-        let mut rng2 = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-        augment(&mut stretched, &with_stretch, &mut rng2);
-        check(&stretched);
-        // ... and with --warp they follow the bent faces.
-        let mut bent = orig.clone();
-        let with_warp = AugmentSettings {
-            warp: 0.3,
-            ..with_stretch
-        };
-        let mut rng3 = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-        augment(&mut bent, &with_warp, &mut rng3);
-        check(&bent);
-        assert_ne!(bent.features, stretched.features, "--warp moved nothing");
-        // ... and with --tilt they follow the tilted faces.
-        let mut tilted = orig.clone();
-        let with_tilt = AugmentSettings {
-            tilt: 30.0,
-            ..with_warp
-        };
-        let mut rng4 = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-        augment(&mut tilted, &with_tilt, &mut rng4);
-        check(&tilted);
-        assert_ne!(tilted.features, bent.features, "--tilt moved nothing");
-        // ... and with --jitter they follow the moved triangles.
-        let mut jittered = orig.clone();
-        let with_jitter = AugmentSettings {
-            jitter: 0.2,
-            ..with_tilt
-        };
-        let mut rng5 = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-        augment(&mut jittered, &with_jitter, &mut rng5);
-        check(&jittered);
-        assert_ne!(jittered.features, tilted.features, "--jitter moved nothing");
+        // With --stretch, --warp, --tilt and --jitter added one by one, the normals still
+        // follow the (sheared, bent, tilted, moved) faces, and each addition changes the mesh.
+        let mut how = settings;
+        let mut before = b.clone();
+        let steps: [(&str, fn(&mut AugmentSettings)); 4] = [
+            ("--stretch", |a| a.stretch = 0.3),
+            ("--warp", |a| a.warp = 0.3),
+            ("--tilt", |a| a.tilt = 30.0),
+            ("--jitter", |a| a.jitter = 0.2),
+        ];
+        for (flag, add) in steps {
+            add(&mut how);
+            let mut after = orig.clone();
+            augment(
+                &mut after,
+                &how,
+                &mut rand_chacha::ChaCha8Rng::seed_from_u64(seed),
+            );
+            check(&after);
+            assert_ne!(after.features, before.features, "{flag} moved nothing");
+            before = after;
+        }
         for e in 12..d {
             let col = |x: &Bundle| -> Vec<f32> {
                 x.features

@@ -102,63 +102,26 @@ fn bad_flags() {
     let dir = tempfile::tempdir().unwrap();
     let data = synthetic_data(dir.path(), 2, 1);
     let out = dir.path().join("run");
-    let o = met(&[
-        "train",
-        "--data",
-        s(&data),
-        "--out",
-        s(&out),
-        "--batch-size",
-        "2",
-        "--micro-batch",
-        "3",
-    ]);
+    let train = |flags: &[&str]| {
+        let mut args = vec!["train", "--data", s(&data), "--out", s(&out)];
+        args.extend(flags);
+        met(&args)
+    };
+    let o = train(&["--batch-size", "2", "--micro-batch", "3"]);
     assert_fails_with(&o, &["--micro-batch 3 is larger than --batch-size 2"]);
-    let o = met(&["train", "--data", s(&data), "--out", s(&out), "--resume"]);
+    let o = train(&["--resume"]);
     assert_fails_with(&o, &["last", "no checkpoint to resume from"]);
     let cfg = dir.path().join("bad.json");
     std::fs::write(&cfg, r#"{"layers": 1, "depth": 3}"#).unwrap();
-    let o = met(&[
-        "train",
-        "--data",
-        s(&data),
-        "--out",
-        s(&out),
-        "--config",
-        s(&cfg),
-    ]);
+    let o = train(&["--config", s(&cfg)]);
     assert_fails_with(&o, &["bad.json", "unknown model config field `depth`"]);
     std::fs::write(&cfg, r#"{"in_dim": 28}"#).unwrap();
-    let o = met(&[
-        "train",
-        "--data",
-        s(&data),
-        "--out",
-        s(&out),
-        "--config",
-        s(&cfg),
-    ]);
+    let o = train(&["--config", s(&cfg)]);
     assert_fails_with(&o, &["train000.safetensors", "in_dim 28"]);
-    let o = met(&[
-        "train",
-        "--data",
-        s(&data),
-        "--out",
-        s(&out),
-        "--tilt",
-        "120",
-    ]);
+    let o = train(&["--tilt", "120"]);
     assert_fails_with(&o, &["--tilt", "give 0 (none) to 90 degrees"]);
     assert_eq!(o.status.code(), Some(2), "clap's usage status");
-    let o = met(&[
-        "train",
-        "--data",
-        s(&data),
-        "--out",
-        s(&out),
-        "--jitter",
-        "0.8",
-    ]);
+    let o = train(&["--jitter", "0.8"]);
     assert_fails_with(&o, &["--jitter", "give 0 (none) to 0.5 mean edge lengths"]);
     // clap's other refusals are folded onto one line too.
     let o = met(&["predict"]);
