@@ -126,6 +126,9 @@ fn augmentation_is_one_rigid_motion_and_scale() {
     }
 }
 
+/// Turns one more augmentation flag on.
+type AddFlag = fn(&mut AugmentSettings);
+
 /// Feature normals follow (v2 - v1) x (v3 - v1) before and after augmentation and stay unit,
 /// and every eigenvector column keeps or flips its sign as a whole.
 #[test]
@@ -166,7 +169,7 @@ fn augmentation_keeps_normals_and_eigenvector_columns() {
         // follow the (sheared, bent, tilted, moved) faces, and each addition changes the mesh.
         let mut how = settings;
         let mut before = b.clone();
-        let steps: [(&str, fn(&mut AugmentSettings)); 4] = [
+        let steps: [(&str, AddFlag); 4] = [
             ("--stretch", |a| a.stretch = 0.3),
             ("--warp", |a| a.warp = 0.3),
             ("--tilt", |a| a.tilt = 30.0),
