@@ -6,10 +6,10 @@
 //! noise is the same share of a triangle on coarse and fine meshes. The offsets are drawn per
 //! vertex of the bundle's `faces`, not per feature row: a vertex shared by several faces
 //! moves the same in each, and the mesh stays closed. Each face's normal becomes its moved
-//! triangle's ([`super::warp::set_moved_normal`]); the Laplacian eigenvectors (of the mesh's
+//! triangle's ([`super::warp::move_corners`]); the Laplacian eigenvectors (of the mesh's
 //! connectivity and shape) are left as they are.
 
-use super::warp::set_moved_normal;
+use super::warp::move_corners;
 use crate::bundle::Bundle;
 use rand::Rng;
 use rand_distr::StandardNormal;
@@ -48,20 +48,12 @@ pub fn random_jitter(bundle: &mut Bundle, share: f32, rng: &mut impl Rng) {
 /// Add `offsets[v]` (one per vertex of `bundle.faces`) to each real row's copy of vertex v;
 /// each face's normal becomes its moved triangle's.
 pub fn jitter(bundle: &mut Bundle, offsets: &[[f32; 3]]) {
-    let d = bundle.feature_dim();
-    let f = bundle.meta.num_faces.min(bundle.n);
+    let (d, f) = (bundle.feature_dim(), bundle.meta.num_faces.min(bundle.n));
     let faces = &bundle.faces;
-    for (i, row) in bundle.features.chunks_exact_mut(d).take(f).enumerate() {
-        let before: [[f32; 3]; 3] = [0, 1, 2].map(|v| [0, 1, 2].map(|k| row[3 * v + k]));
-        let after = [0, 1, 2].map(|c| {
-            let o = offsets[faces[3 * i + c] as usize];
-            [0, 1, 2].map(|k| before[c][k] + o[k])
-        });
-        for (v, p) in after.iter().enumerate() {
-            row[3 * v..3 * v + 3].copy_from_slice(p);
-        }
-        set_moved_normal(row, &before, &after);
-    }
+    move_corners(&mut bundle.features, d, f, |i, c, p| {
+        let o = offsets[faces[3 * i + c] as usize];
+        [p[0] + o[0], p[1] + o[1], p[2] + o[2]]
+    });
 }
 
 #[cfg(test)]

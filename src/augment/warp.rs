@@ -85,36 +85,41 @@ pub fn warp(bundle: &mut Bundle, waves: &[Wave]) {
     if waves.is_empty() {
         return;
     }
-    let d = bundle.feature_dim();
-    let f = bundle.meta.num_faces.min(bundle.n);
-    for row in bundle.features.chunks_exact_mut(d).take(f) {
+    let (d, f) = (bundle.feature_dim(), bundle.meta.num_faces.min(bundle.n));
+    move_corners(&mut bundle.features, d, f, |_, _, p| {
+        waves.iter().fold(p, |q, w| {
+            let dp = w.displacement(p);
+            [q[0] + dp[0], q[1] + dp[1], q[2] + dp[2]]
+        })
+    });
+}
+
+/// Move every corner of the first `faces` feature rows (`dim` columns each) to
+/// `moved(face, corner, position)`; each row's normal (columns 9..12) becomes its moved
+/// triangle's unit normal, on the side the stored normal was (kept where the moved triangle is
+/// degenerate). Shared by [`warp`] and [`super::jitter`].
+pub(super) fn move_corners(
+    features: &mut [f32],
+    dim: usize,
+    faces: usize,
+    mut moved: impl FnMut(usize, usize, [f32; 3]) -> [f32; 3],
+) {
+    for (i, row) in features.chunks_exact_mut(dim).take(faces).enumerate() {
         let before: [[f32; 3]; 3] = [0, 1, 2].map(|v| [0, 1, 2].map(|k| row[3 * v + k]));
-        let after = before.map(|p| {
-            waves.iter().fold(p, |q, w| {
-                let dp = w.displacement(p);
-                [q[0] + dp[0], q[1] + dp[1], q[2] + dp[2]]
-            })
-        });
+        let after = [0, 1, 2].map(|c| moved(i, c, before[c]));
         for (v, p) in after.iter().enumerate() {
             row[3 * v..3 * v + 3].copy_from_slice(p);
         }
-        set_moved_normal(row, &before, &after);
-    }
-}
-
-/// A feature row's normal (columns 9..12) after its triangle moved from `before` to `after`:
-/// the moved triangle's unit normal, on the side the stored normal was (kept where the moved
-/// triangle is degenerate).
-pub(super) fn set_moved_normal(row: &mut [f32], before: &[[f32; 3]; 3], after: &[[f32; 3]; 3]) {
-    let n = face_normal(after);
-    let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
-    if len > 0.0 {
-        // The side of the stored normal: the rows' vertex order need not be the normal's.
-        let side = face_normal(before);
-        let old = &row[9..12];
-        let agrees = side[0] * old[0] + side[1] * old[1] + side[2] * old[2] >= 0.0;
-        let s = if agrees { 1.0 } else { -1.0 } / len;
-        row[9..12].copy_from_slice(&n.map(|x| x * s));
+        let n = face_normal(&after);
+        let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
+        if len > 0.0 {
+            // The side of the stored normal: the rows' vertex order need not be the normal's.
+            let side = face_normal(&before);
+            let old = &row[9..12];
+            let agrees = side[0] * old[0] + side[1] * old[1] + side[2] * old[2] >= 0.0;
+            let s = if agrees { 1.0 } else { -1.0 } / len;
+            row[9..12].copy_from_slice(&n.map(|x| x * s));
+        }
     }
 }
 
