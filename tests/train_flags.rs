@@ -278,6 +278,34 @@ fn val_split_validates_on_that_split_and_resume_keeps_it() {
     }
 }
 
+/// A `--val-split` may list meshes of the training split too (to train on every mesh and keep
+/// `last/`): they stay in training, and the run says so instead of calling them held out.
+#[test]
+fn val_split_inside_the_training_split_trains_on_every_mesh_and_says_so() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (data, run) = prepared_vases_mini(tmp.path());
+    let path = data.join("manifest.json");
+    let mut manifest: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    let train = manifest["splits"]["train"].as_array().unwrap().clone();
+    manifest["splits"]["again"] = serde_json::json!([train[0]]);
+    std::fs::write(&path, serde_json::to_string(&manifest).unwrap()).unwrap();
+    let out = Command::new(MET)
+        .args(["train", "--data", data.to_str().unwrap()])
+        .args(["--out", run.to_str().unwrap(), "--epochs", "1"])
+        .args(["--val-split", "again"])
+        .env("CANDLE_NUM_THREADS", "1")
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    let says = format!(
+        "training on {} meshes (1 for validation, 1 of them also trained on)",
+        train.len()
+    );
+    assert!(err.contains(&says), "{err}");
+}
+
 fn strs(args: &[String]) -> Vec<&str> {
     args.iter().map(String::as_str).collect()
 }

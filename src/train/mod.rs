@@ -401,6 +401,29 @@ impl<'a> Run<'a> {
         Ok(())
     }
 
+    /// How the validation meshes relate to the training meshes, for `announce`: a
+    /// `--val-split` may list meshes of the training split too (to train on every mesh and keep
+    /// `last/`), and then they are not held out.
+    fn validation_summary(&self) -> String {
+        let training: std::collections::HashSet<&str> = self
+            .train_idx
+            .iter()
+            .map(|&i| self.samples[i].bundle.meta.source.as_str())
+            .collect();
+        let shared = self
+            .validation
+            .iter()
+            .filter(|s| training.contains(s.as_str()))
+            .count();
+        match shared {
+            0 => format!("{} held out for validation", self.val_idx.len()),
+            n => format!(
+                "{} for validation, {n} of them also trained on",
+                self.val_idx.len()
+            ),
+        }
+    }
+
     /// The teacher's targets on the training meshes (`--teacher`).
     fn label_teacher(&self, settings: Distillation) -> Result<Teacher> {
         let t0 = Instant::now();
@@ -425,10 +448,10 @@ impl<'a> Run<'a> {
 
     fn announce(&self) {
         eprintln!(
-            "met: training on {} meshes ({} held out for validation), {} classes, {} parameters, \
+            "met: training on {} meshes ({}), {} classes, {} parameters, \
              epochs {}..={}, batch {} (micro {}), {:?} attention, {} jobs",
             self.train_idx.len(),
-            self.val_idx.len(),
+            self.validation_summary(),
             self.info.classes.len(),
             count_params(&self.varmap),
             self.start_epoch + 1,
