@@ -131,6 +131,60 @@ cp "$WORK/runs/coseg_vases_l4/metrics.jsonl" "$WORK/runs/coseg_vases_l4_pair/met
 # test) and an 18-epoch run (90.5% validation, 87.8% test).
 train coseg_aliens "${base[@]}" --rotate up --stretch 0.15 --epochs 150
 
+# HEAT KERNEL SIGNATURES, CHOSEN ON A LARGER VALIDATION SPLIT (session 23, met at 0ec505b, -j 1,
+# two to four runs side by side, ~18-48 s an epoch). The 10 validation meshes of the run above
+# scored 97-99% while its test meshes scored 93%: too few to choose by. V40 = those 10 plus 30
+# more of the training split (seed 8, bigger_val below), 129 left to train on. On V40, with
+# --smooth 64 --smooth-crease 0.1, best/ and last/ (epoch 150): the shipped recipe (A) 95.51% /
+# 95.41%; the same on data with 16 heat-kernel-signature columns (E, `met prep --hks 16`) 98.33%
+# / 98.09%.
+# The rule, fixed before the runs (/work/s23/rule.txt): a candidate is chosen if it beats A by
+# 0.5 points for best/ and for last/; then its last/ ships, trained on all 169 training meshes
+# (every_mesh: the old 10 stay listed as `val` but are trained on), if its last/ is within
+# 0.3 points of its best/. E was chosen (+2.82 / +2.68; last/ 0.24 under best/), so the aliens
+# built-in is the run below, last/: test 93.34% -> 97.11%. Dropout 0.3 (B) was stopped at epoch
+# 90 (below A at 86 of its 90 epochs) to free a core, and can not be chosen.
+# results/coseg_aliens/v40_validation.txt.
+bigger_val() { # prepared data, run whose validation meshes to keep, output: 30 more held out (seed 8)
+  python3 - "$1" "$2/best/state.json" "$3" <<'PY'
+import json, os, random, sys
+src, state, out = sys.argv[1:4]
+m = json.load(open(src + '/manifest.json'))
+val = [v.replace('.obj', '.safetensors') for v in json.load(open(state))['validation']]
+rest = sorted(p for p in m['splits']['train'] if p not in val)
+val = sorted(val + random.Random(8).sample(rest, 30))
+ab = lambda p: os.path.join(os.path.realpath(src), p)
+m['splits'] = {'train': [ab(p) for p in m['splits']['train'] if p not in val],
+               'val': [ab(p) for p in val], 'test': [ab(p) for p in m['splits']['test']]}
+os.makedirs(out, exist_ok=True); json.dump(m, open(out + '/manifest.json', 'w'))
+PY
+}
+every_mesh() { # prepared data, run whose validation meshes to list, output: every mesh trained on
+  python3 - "$1" "$2/best/state.json" "$3" <<'PY'
+import json, os, sys
+src, state, out = sys.argv[1:4]
+m = json.load(open(src + '/manifest.json'))
+val = [v.replace('.obj', '.safetensors') for v in json.load(open(state))['validation']]
+ab = lambda p: os.path.join(os.path.realpath(src), p)
+m['splits'] = {'train': [ab(p) for p in m['splits']['train']], 'val': [ab(p) for p in val],
+               'test': [ab(p) for p in m['splits']['test']]}
+os.makedirs(out, exist_ok=True); json.dump(m, open(out + '/manifest.json', 'w'))
+PY
+}
+"$MET" prep "$DATA/coseg_aliens" -o "$WORK/prep/coseg_aliens_h16" --hks 16
+v40=(--rotate up --stretch 0.15 --epochs 150 --val-split val -j 1)
+#   bigger_val "$WORK/prep/coseg_aliens" "$WORK/runs/coseg_aliens" "$WORK/prep/coseg_aliens_v40"
+#   bigger_val "$WORK/prep/coseg_aliens_h16" "$WORK/runs/coseg_aliens" "$WORK/prep/coseg_aliens_h16_v40"
+#   "$MET" train --data "$WORK/prep/coseg_aliens_v40" --out "$WORK/runs/coseg_aliens_v40" "${base[@]}" "${v40[@]}"
+#   "$MET" train --data "$WORK/prep/coseg_aliens_h16_v40" --out "$WORK/runs/coseg_aliens_h16_v40" "${base[@]}" "${v40[@]}"
+#   "$MET" train --data "$WORK/prep/coseg_aliens_v40" --out "$WORK/runs/coseg_aliens_v40_d3" "${base[@]}" "${v40[@]}" \
+#     --config '{"dropout": 0.3}' --stop-at 90
+#   "$MET" eval --data "$WORK/prep/coseg_aliens_h16_v40" --split val --model "$WORK/runs/coseg_aliens_h16_v40/last" \
+#     --smooth 64 --smooth-crease 0.1                        (best/ likewise; and the v40 run on its data)
+every_mesh "$WORK/prep/coseg_aliens_h16" "$WORK/runs/coseg_aliens" "$WORK/prep/coseg_aliens_h16_all"
+"$MET" train --data "$WORK/prep/coseg_aliens_h16_all" --out "$WORK/runs/coseg_aliens_h16_all" "${base[@]}" \
+  --rotate up --stretch 0.15 --epochs 150 --val-split val -j 2
+
 # DROPOUT 0.3 on vases and aliens (the human set's choice, below; met at c761642, -j 1, the two
 # side by side, ~13-20 s an epoch), not chosen on validation: aliens 97.51% (epoch 95) against
 # 97.66%, vases 95.36% (92) against 95.94%. Ensembles of each with the run above
@@ -590,7 +644,8 @@ cp "$WORK/runs/coseg_vases_l4_s1/metrics.jsonl" results/coseg_vases/metrics_memb
 # to (the 40 MB budget has room for one small model in f32; until session 21 that was member 1
 # of human, in results/human_seg/f32_member1):
 cp "$WORK/runs/coseg_vases_l4_s1/best/model.safetensors" models/vases/1/model.safetensors
-SMOOTH=64 SMOOTH_CREASE=0.1 results/export.sh coseg_aliens aliens "COSEG tele-aliens: four parts" - 150 "see results/run.sh (coseg_aliens)" "$WORK"
+RUN=coseg_aliens_h16_all PREP=coseg_aliens_h16_all CHECKPOINT=last SMOOTH=64 SMOOTH_CREASE=0.1 results/export.sh coseg_aliens aliens \
+  "COSEG tele-aliens: four parts; heat kernel signatures, trained on every training mesh" - 150 "see results/run.sh (coseg_aliens)" "$WORK"
 # The human model labels each mesh as the mean over 4 headings (HEADINGS=4, its default
 # --headings): labels that do not depend on heading. On the old validation split, with the
 # epoch-78 model and --up auto: 94.25% against 94.21% with 1 heading and 94.24% with 8; on
