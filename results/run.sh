@@ -145,14 +145,14 @@ train coseg_aliens "${base[@]}" --rotate up --stretch 0.15 --epochs 150
 # built-in is the run below, last/: test 93.34% -> 97.11%. Dropout 0.3 (B) was stopped at epoch
 # 90 (below A at 86 of its 90 epochs) to free a core, and can not be chosen.
 # results/coseg_aliens/v40_validation.txt.
-bigger_val() { # prepared data, run whose validation meshes to keep, output: 30 more held out (seed 8)
-  python3 - "$1" "$2/best/state.json" "$3" <<'PY'
+bigger_val() { # prepared data, run whose validation meshes to keep, output[, N]: N (30) more held out (seed 8)
+  python3 - "$1" "$2/best/state.json" "$3" "${4:-30}" <<'PY'
 import json, os, random, sys
-src, state, out = sys.argv[1:4]
+src, state, out, more = sys.argv[1], sys.argv[2], sys.argv[3], int(sys.argv[4])
 m = json.load(open(src + '/manifest.json'))
 val = [v.replace('.obj', '.safetensors') for v in json.load(open(state))['validation']]
 rest = sorted(p for p in m['splits']['train'] if p not in val)
-val = sorted(val + random.Random(8).sample(rest, 30))
+val = sorted(val + random.Random(8).sample(rest, more))
 ab = lambda p: os.path.join(os.path.realpath(src), p)
 m['splits'] = {'train': [ab(p) for p in m['splits']['train'] if p not in val],
                'val': [ab(p) for p in val], 'test': [ab(p) for p in m['splits']['test']]}
