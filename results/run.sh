@@ -89,18 +89,25 @@ train coseg_vases "${base[@]}" --rotate up --stretch 0.15 --epochs 150
 # so the two train on the same 237. Test: 96.41% against 95.44%. --lambda 16 (stopped at epoch
 # 56): 95.40% (epoch 31); --lambda 2 (150 epochs, resumed once): 96.36% (47), not chosen.
 # results/coseg_lambda_validation.txt.
-fixed_val() { # prepared data, run whose validation meshes to hold out, output
-  python3 - "$1" "$2/best/state.json" "$3" <<'PY'
-import json, os, sys
-src, state, out = sys.argv[1:4]
+val_split() { # prepared data, run whose validation meshes to use, output, N more (seed 8), all|held-out
+  # Writes a manifest whose split `val` is the run's validation meshes plus N more training
+  # meshes; the training split keeps them all (all) or the others (held-out).
+  python3 - "$1" "$2/best/state.json" "$3" "$4" "$5" <<'PY'
+import json, os, random, sys
+src, state, out, more, train_on = sys.argv[1], sys.argv[2], sys.argv[3], int(sys.argv[4]), sys.argv[5]
 m = json.load(open(src + '/manifest.json'))
 val = [v.replace('.obj', '.safetensors') for v in json.load(open(state))['validation']]
+if more:
+    rest = sorted(p for p in m['splits']['train'] if p not in val)
+    val = sorted(val + random.Random(8).sample(rest, more))
 ab = lambda p: os.path.join(os.path.realpath(src), p)
-m['splits'] = {'train': [ab(p) for p in m['splits']['train'] if p not in val],
-               'val': [ab(p) for p in val], 'test': [ab(p) for p in m['splits']['test']]}
+train = [p for p in m['splits']['train'] if train_on == 'all' or p not in val]
+m['splits'] = {'train': [ab(p) for p in train], 'val': [ab(p) for p in val],
+               'test': [ab(p) for p in m['splits']['test']]}
 os.makedirs(out, exist_ok=True); json.dump(m, open(out + '/manifest.json', 'w'))
 PY
 }
+fixed_val() { val_split "$1" "$2" "$3" 0 held-out; } # data, run, output: hold out the run's validation meshes
 "$MET" prep "$DATA/coseg_vases" -o "$WORK/prep/coseg_vases_l4" --lambda 4
 fixed_val "$WORK/prep/coseg_vases_l4" "$WORK/runs/coseg_vases" "$WORK/prep/coseg_vases_l4_fv"
 "$MET" train --data "$WORK/prep/coseg_vases_l4_fv" --out "$WORK/runs/coseg_vases_l4" "${base[@]}" \
@@ -145,34 +152,10 @@ train coseg_aliens "${base[@]}" --rotate up --stretch 0.15 --epochs 150
 # built-in is the run below, last/: test 93.34% -> 97.11%. Dropout 0.3 (B) was stopped at epoch
 # 90 (below A at 86 of its 90 epochs) to free a core, and can not be chosen.
 # results/coseg_aliens/v40_validation.txt.
-bigger_val() { # prepared data, run whose validation meshes to keep, output[, N]: N (30) more held out (seed 8)
-  python3 - "$1" "$2/best/state.json" "$3" "${4:-30}" <<'PY'
-import json, os, random, sys
-src, state, out, more = sys.argv[1], sys.argv[2], sys.argv[3], int(sys.argv[4])
-m = json.load(open(src + '/manifest.json'))
-val = [v.replace('.obj', '.safetensors') for v in json.load(open(state))['validation']]
-rest = sorted(p for p in m['splits']['train'] if p not in val)
-val = sorted(val + random.Random(8).sample(rest, more))
-ab = lambda p: os.path.join(os.path.realpath(src), p)
-m['splits'] = {'train': [ab(p) for p in m['splits']['train'] if p not in val],
-               'val': [ab(p) for p in val], 'test': [ab(p) for p in m['splits']['test']]}
-os.makedirs(out, exist_ok=True); json.dump(m, open(out + '/manifest.json', 'w'))
-PY
-}
-every_mesh() { # prepared data, run whose validation meshes to list, output: every mesh trained on
-  python3 - "$1" "$2/best/state.json" "$3" <<'PY'
-import json, os, sys
-src, state, out = sys.argv[1:4]
-m = json.load(open(src + '/manifest.json'))
-val = [v.replace('.obj', '.safetensors') for v in json.load(open(state))['validation']]
-ab = lambda p: os.path.join(os.path.realpath(src), p)
-m['splits'] = {'train': [ab(p) for p in m['splits']['train']], 'val': [ab(p) for p in val],
-               'test': [ab(p) for p in m['splits']['test']]}
-os.makedirs(out, exist_ok=True); json.dump(m, open(out + '/manifest.json', 'w'))
-PY
-}
+bigger_val() { val_split "$1" "$2" "$3" "${4:-30}" held-out; } # data, run, output[, N]: N (30) more held out
+every_mesh() { val_split "$1" "$2" "$3" 0 all; } # data, run, output: the run's validation meshes, trained on too
 "$MET" prep "$DATA/coseg_aliens" -o "$WORK/prep/coseg_aliens_h16" --hks 16
-v40=(--rotate up --stretch 0.15 --epochs 150 --val-split val -j 1)
+#   v40=(--rotate up --stretch 0.15 --epochs 150 --val-split val -j 1)
 #   bigger_val "$WORK/prep/coseg_aliens" "$WORK/runs/coseg_aliens" "$WORK/prep/coseg_aliens_v40"
 #   bigger_val "$WORK/prep/coseg_aliens_h16" "$WORK/runs/coseg_aliens" "$WORK/prep/coseg_aliens_h16_v40"
 #   "$MET" train --data "$WORK/prep/coseg_aliens_v40" --out "$WORK/runs/coseg_aliens_v40" "${base[@]}" "${v40[@]}"
