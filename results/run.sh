@@ -168,6 +168,21 @@ every_mesh "$WORK/prep/coseg_aliens_h16" "$WORK/runs/coseg_aliens" "$WORK/prep/c
 "$MET" train --data "$WORK/prep/coseg_aliens_h16_all" --out "$WORK/runs/coseg_aliens_h16_all" "${base[@]}" \
   --rotate up --stretch 0.15 --epochs 150 --val-split val -j 2
 
+# HEAT KERNEL SIGNATURES ON VASES, JUDGED ON 60 VALIDATION MESHES (sessions 23-24, met at 0ec505b,
+# -j 1, the two side by side, ~21-28 s an epoch; both stopped once and resumed with --resume), not
+# chosen: V60 = the vases pair's 15 validation meshes plus 45 more of the training split (seed 8),
+# 192 left to train on. Member 0's recipe on V60, best/ and last/ (one heading, no smoothing): as
+# shipped (lambda 4) 95.34% / 95.09%, with --hks 16 95.22% / 95.16%; the rule, fixed first, asked
+# 0.5 points for both. results/coseg_vases/v60_validation.txt.
+#   v60=(--rotate up --stretch 0.15 --epochs 150 --val-split val -j 1)
+#   "$MET" prep "$DATA/coseg_vases" -o "$WORK/prep/coseg_vases_l4_h16" --lambda 4 --hks 16
+#   bigger_val "$WORK/prep/coseg_vases_l4" "$WORK/runs/coseg_vases_l4" "$WORK/prep/coseg_vases_l4_v60" 45
+#   bigger_val "$WORK/prep/coseg_vases_l4_h16" "$WORK/runs/coseg_vases_l4" "$WORK/prep/coseg_vases_l4_h16_v60" 45
+#   "$MET" train --data "$WORK/prep/coseg_vases_l4_v60" --out "$WORK/runs/coseg_vases_l4_v60" "${base[@]}" "${v60[@]}"
+#   "$MET" train --data "$WORK/prep/coseg_vases_l4_h16_v60" --out "$WORK/runs/coseg_vases_l4_h16_v60" "${base[@]}" "${v60[@]}"
+#   "$MET" eval --data "$WORK/prep/coseg_vases_l4_h16_v60" --split val --model "$WORK/runs/coseg_vases_l4_h16_v60/last"
+#                                                            (best/ likewise; and the other run on its data)
+
 # DROPOUT 0.3 on vases and aliens (the human set's choice, below; met at c761642, -j 1, the two
 # side by side, ~13-20 s an epoch), not chosen on validation: aliens 97.51% (epoch 95) against
 # 97.66%, vases 95.36% (92) against 95.94%. Ensembles of each with the run above
