@@ -183,6 +183,21 @@ every_mesh "$WORK/prep/coseg_aliens_h16" "$WORK/runs/coseg_aliens" "$WORK/prep/c
 #   "$MET" eval --data "$WORK/prep/coseg_vases_l4_h16_v60" --split val --model "$WORK/runs/coseg_vases_l4_h16_v60/last"
 #                                                            (best/ likewise; and the other run on its data)
 
+# HEAT KERNEL SIGNATURES ON CHAIRS, JUDGED ON 60 VALIDATION MESHES (session 24, met at 0ec505b,
+# -j 1, the two side by side, ~28-63 s an epoch), not chosen: V60c = the shipped chairs run's 20
+# validation meshes plus 40 more of the training split (seed 8), 277 left to train on. The shipped
+# chairs recipe on V60c, best/ and last/ (no flags): as shipped 99.20% / 99.15%, with --hks 16
+# 99.22% / 99.19%; the rule, fixed first, asked 0.3 points for both.
+# results/coseg_chairs/v60_validation.txt.
+#   v60c=(--rotate up --stretch 0.15 --epochs 80 --val-split val -j 1)
+#   "$MET" prep "$DATA/coseg_chairs" -o "$WORK/prep/coseg_chairs_h16" --hks 16
+#   bigger_val "$WORK/prep/coseg_chairs" "$WORK/runs/coseg_chairs" "$WORK/prep/coseg_chairs_v60" 40
+#   bigger_val "$WORK/prep/coseg_chairs_h16" "$WORK/runs/coseg_chairs" "$WORK/prep/coseg_chairs_h16_v60" 40
+#   "$MET" train --data "$WORK/prep/coseg_chairs_v60" --out "$WORK/runs/coseg_chairs_v60" "${base[@]}" "${v60c[@]}"
+#   "$MET" train --data "$WORK/prep/coseg_chairs_h16_v60" --out "$WORK/runs/coseg_chairs_h16_v60" "${base[@]}" "${v60c[@]}"
+#   "$MET" eval --data "$WORK/prep/coseg_chairs_h16_v60" --split val --model "$WORK/runs/coseg_chairs_h16_v60/last"
+#                                                            (best/ likewise; and the other run on its data)
+
 # DROPOUT 0.3 on vases and aliens (the human set's choice, below; met at c761642, -j 1, the two
 # side by side, ~13-20 s an epoch), not chosen on validation: aliens 97.51% (epoch 95) against
 # 97.66%, vases 95.36% (92) against 95.94%. Ensembles of each with the run above
