@@ -164,6 +164,11 @@ every_mesh() { val_split "$1" "$2" "$3" 0 all; } # data, run, output: the run's 
 #     --config '{"dropout": 0.3}' --stop-at 90
 #   "$MET" eval --data "$WORK/prep/coseg_aliens_h16_v40" --split val --model "$WORK/runs/coseg_aliens_h16_v40/last" \
 #     --smooth 64 --smooth-crease 0.1                        (best/ likewise; and the v40 run on its data)
+# Session 24 (met at 0ec505b, -j 1): E's recipe on data prepared with --eigenvectors 32 --hks 16 (G),
+# not chosen: 98.50% / 98.41% smoothed against E's 98.33% / 98.09% (the same rule: 0.5 points):
+#   "$MET" prep "$DATA/coseg_aliens" -o "$WORK/prep/coseg_aliens_e32_h16" --eigenvectors 32 --hks 16
+#   bigger_val "$WORK/prep/coseg_aliens_e32_h16" "$WORK/runs/coseg_aliens" "$WORK/prep/coseg_aliens_e32_h16_v40"
+#   "$MET" train --data "$WORK/prep/coseg_aliens_e32_h16_v40" --out "$WORK/runs/coseg_aliens_e32_h16_v40" "${base[@]}" "${v40[@]}"
 every_mesh "$WORK/prep/coseg_aliens_h16" "$WORK/runs/coseg_aliens" "$WORK/prep/coseg_aliens_h16_all"
 "$MET" train --data "$WORK/prep/coseg_aliens_h16_all" --out "$WORK/runs/coseg_aliens_h16_all" "${base[@]}" \
   --rotate up --stretch 0.15 --epochs 150 --val-split val -j 2
