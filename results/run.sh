@@ -169,6 +169,9 @@ every_mesh() { val_split "$1" "$2" "$3" 0 all; } # data, run, output: the run's 
 #   "$MET" prep "$DATA/coseg_aliens" -o "$WORK/prep/coseg_aliens_e32_h16" --eigenvectors 32 --hks 16
 #   bigger_val "$WORK/prep/coseg_aliens_e32_h16" "$WORK/runs/coseg_aliens" "$WORK/prep/coseg_aliens_e32_h16_v40"
 #   "$MET" train --data "$WORK/prep/coseg_aliens_e32_h16_v40" --out "$WORK/runs/coseg_aliens_e32_h16_v40" "${base[@]}" "${v40[@]}"
+# and both again with --seed 1 (a measurement of the seed spread: E 97.93% / 97.88%, G 97.60% / 97.13%):
+#   "$MET" train --data "$WORK/prep/coseg_aliens_h16_v40" --out "$WORK/runs/coseg_aliens_h16_v40_s1" "${base1[@]}" "${v40[@]}"
+#   "$MET" train --data "$WORK/prep/coseg_aliens_e32_h16_v40" --out "$WORK/runs/coseg_aliens_e32_h16_v40_s1" "${base1[@]}" "${v40[@]}"
 every_mesh "$WORK/prep/coseg_aliens_h16" "$WORK/runs/coseg_aliens" "$WORK/prep/coseg_aliens_h16_all"
 "$MET" train --data "$WORK/prep/coseg_aliens_h16_all" --out "$WORK/runs/coseg_aliens_h16_all" "${base[@]}" \
   --rotate up --stretch 0.15 --epochs 150 --val-split val -j 2
