@@ -56,7 +56,10 @@ struct Args {
     /// The `--smooth-crease` the model is used with by default, as its eval ran.
     #[arg(long)]
     smooth_crease: Option<f64>,
-    /// Prepared data set: its test split checks that the f16 weights label as the f32 ones.
+    /// How the weights are stored: f16, or 8 bits (Q8_0) where the shape allows.
+    #[arg(long, value_enum, default_value_t = met::builtin::Storage::F16)]
+    storage: met::builtin::Storage,
+    /// Prepared data set: its test split checks that the stored weights label as the f32 ones.
     #[arg(long)]
     data: PathBuf,
 }
@@ -83,6 +86,7 @@ fn main() -> anyhow::Result<()> {
         test_soft_edge_accuracy: eval["soft_edge_accuracy"].as_f64(),
         train_command: a.command,
         f16_label_agreement: None,
+        q8_label_agreement: None,
         up: a.up,
         headings: a.headings,
         sign_flips: a.sign_flips,
@@ -93,8 +97,8 @@ fn main() -> anyhow::Result<()> {
     let classes = a
         .classes
         .map(|c| c.split(',').map(|s| s.trim().to_string()).collect());
-    met::builtin::export(&a.run, classes.clone(), &card, &a.out)?;
-    // Compare the f16 model just written with the f32 one it came from, on the test split.
+    met::builtin::export(&a.run, classes.clone(), &card, a.storage, &a.out)?;
+    // Compare the model just written with the f32 one it came from, on the test split.
     let device = candle_core::Device::Cpu;
     let f32_model = met::ensemble::load(&a.run, &device)?;
     let f16_model = met::ensemble::load(&a.out, &device)?;
@@ -102,16 +106,23 @@ fn main() -> anyhow::Result<()> {
     let samples = data.load_split("test")?;
     let bundles: Vec<&met::bundle::Bundle> = samples.iter().map(|s| &s.bundle).collect();
     let agreement = met::builtin::label_agreement(&f32_model, &f16_model, &bundles, &device)?;
+    let kind = format!("{:?}", a.storage).to_lowercase();
     eprintln!(
-        "f16 labels equal f32 labels on {:.4}% of test faces",
+        "{kind} labels equal f32 labels on {:.4}% of test faces",
         100.0 * agreement
     );
-    anyhow::ensure!(agreement >= 0.999, "f16 storage changes too many labels");
-    let card = met::builtin::Card {
-        f16_label_agreement: Some(agreement),
-        ..card
+    anyhow::ensure!(agreement >= 0.999, "{kind} storage changes too many labels");
+    let card = match a.storage {
+        met::builtin::Storage::F16 => met::builtin::Card {
+            f16_label_agreement: Some(agreement),
+            ..card
+        },
+        met::builtin::Storage::Q8 => met::builtin::Card {
+            q8_label_agreement: Some(agreement),
+            ..card
+        },
     };
-    met::builtin::export(&a.run, classes, &card, &a.out)?;
+    met::builtin::export(&a.run, classes, &card, a.storage, &a.out)?;
     eprintln!("wrote {}", a.out.display());
     Ok(())
 }

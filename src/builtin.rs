@@ -1,10 +1,11 @@
 //! Built-in models: the trained models of `models/<name>/` are compiled into the binary
-//! (build.rs), with f16 weights (but member 1 of `vases`, kept in f32 as the reference of
-//! the f16 test in tests/builtin_models.rs), so `met predict mesh.obj -o labels.json` works
+//! (build.rs), with f16 or 8-bit (Q8_0) weights (but member 1 of `vases`, kept in f32 as the
+//! reference of the storage tests in tests/builtin_models.rs), so `met predict mesh.obj -o labels.json` works
 //! with nothing but the binary. `--model NAME` picks one, `--model DIR` a trained model directory instead.
 
 use crate::checkpoint::{self, LoadedModel, ModelInfo};
 use crate::error::{Error, Result};
+pub use crate::quant::Storage;
 use candle_core::Device;
 use std::path::Path;
 
@@ -49,6 +50,10 @@ pub struct Card {
     /// Share of the test split's faces that get the same label from the f16 weights as from
     /// the f32 weights they were made from.
     pub f16_label_agreement: Option<f64>,
+    /// The same for the members stored in 8 bits (Q8_0, [`crate::quant`]): share of the test
+    /// split's faces that get the same label with them as with their f32 weights.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub q8_label_agreement: Option<f64>,
     /// The `--up` of `met predict` and `met eval` with this model when none is given, and
     /// the one its test accuracy was measured with ("auto" for a model whose data set mixes
     /// up axes; absent: y).
@@ -186,9 +191,7 @@ impl Member {
 
     fn load(&self, origin: String, device: &Device) -> Result<LoadedModel> {
         let path = Path::new(self.dir).join(checkpoint::WEIGHTS_FILE);
-        let tensors = candle_core::safetensors::load_buffer(self.weights, device)
-            .map_err(|e| Error::input(&path, format!("cannot read tensors: {e}")))?;
-        checkpoint::from_tensors(self.info()?, tensors, &path, origin, device)
+        checkpoint::model_from_bytes(self.info()?, self.weights, &path, origin, device)
     }
 }
 
@@ -330,19 +333,26 @@ fn print(text: &str) -> Result<()> {
 
 /// Write `models/<name>/` from a trained model directory (or run folder), or from an ensemble
 /// directory (each member to `<member>/` under `out`, and ensemble.json): config.json with
-/// `classes` renamed to `class_names` when given, the weights in f16 (half the size; the labels
-/// they give are checked against f32 in tests/builtin_models.rs), and `card`.
+/// `classes` renamed to `class_names` when given, the weights as `storage` says (f16: half
+/// the size, Q8_0: about a quarter; the labels they give are checked against f32 in
+/// tests/builtin_models.rs), and `card`.
 pub fn export(
     model: &Path,
     class_names: Option<Vec<String>>,
     card: &Card,
+    storage: Storage,
     out: &Path,
 ) -> Result<()> {
     let ensemble = out.join(crate::ensemble::ENSEMBLE_FILE);
     if crate::ensemble::is_ensemble(model) {
         let mut names = Vec::new();
         for (k, member) in crate::ensemble::member_dirs(model)?.iter().enumerate() {
-            export_model(member, class_names.clone(), &out.join(k.to_string()))?;
+            export_model(
+                member,
+                class_names.clone(),
+                storage,
+                &out.join(k.to_string()),
+            )?;
             names.push(k.to_string());
         }
         // A single model exported here before would shadow nothing, but would mislead.
@@ -356,7 +366,7 @@ pub fn export(
         };
         crate::atomic::write_json(&ensemble, &info)?;
     } else {
-        export_model(model, class_names, out)?;
+        export_model(model, class_names, storage, out)?;
         remove_if_there(&ensemble)?;
     }
     crate::atomic::write_json(&out.join("card.json"), card)
@@ -370,7 +380,12 @@ fn remove_if_there(path: &Path) -> Result<()> {
 }
 
 /// [`export`] of one model directory (or run folder) to `out`, without the card.
-fn export_model(model: &Path, class_names: Option<Vec<String>>, out: &Path) -> Result<()> {
+fn export_model(
+    model: &Path,
+    class_names: Option<Vec<String>>,
+    storage: Storage,
+    out: &Path,
+) -> Result<()> {
     let dir = checkpoint::resolve(model)?;
     let mut info = checkpoint::read_info(&dir)?;
     if let Some(names) = class_names {
@@ -385,15 +400,13 @@ fn export_model(model: &Path, class_names: Option<Vec<String>>, out: &Path) -> R
     }
     let weights = dir.join(checkpoint::WEIGHTS_FILE);
     let tensors = checkpoint::read_tensors(&weights, &Device::Cpu)?;
-    let half: Vec<(String, candle_core::Tensor)> = tensors
-        .into_iter()
-        .map(|(k, t)| Ok((k, t.to_dtype(candle_core::DType::F16)?)))
-        .collect::<Result<_>>()?;
+    let tensors: Vec<(String, candle_core::Tensor)> = tensors.into_iter().collect();
+    let stored = crate::quant::store(&tensors, storage)?;
     std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
     crate::atomic::write_json(&out.join(checkpoint::CONFIG_FILE), &info)?;
     crate::atomic::write_bytes(
         &out.join(checkpoint::WEIGHTS_FILE),
-        &checkpoint::tensors_to_bytes(&half)?,
+        &crate::quant::serialize(&stored, None)?,
     )
 }
 

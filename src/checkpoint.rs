@@ -346,13 +346,14 @@ pub fn read_tensors(path: &Path, device: &Device) -> Result<HashMap<String, Tens
 }
 
 /// Named tensors of safetensors bytes, as F32; every one must be a float tensor (F32, F16 or
-/// BF16) with finite values (NaN weights would label every face 0 without complaint). `path`
-/// names the file in errors.
+/// BF16) with finite values (NaN weights would label every face 0 without complaint), or a
+/// Q8_0 tensor (I8 with its scales, [`crate::quant`]). `path` names the file in errors.
 pub fn tensors_from_bytes(
     bytes: &[u8],
     path: &Path,
     device: &Device,
 ) -> Result<HashMap<String, Tensor>> {
+    use crate::quant::SCALE_SUFFIX;
     use safetensors::Dtype as D;
     let bad = |msg: String| Error::input(path, msg);
     let st = safetensors::SafeTensors::deserialize(bytes).map_err(|e| {
@@ -361,8 +362,9 @@ pub fn tensors_from_bytes(
             crate::error::one_line(e)
         ))
     })?;
-    let mut out = HashMap::new();
-    for (name, view) in st.tensors() {
+    let views: HashMap<String, safetensors::tensor::TensorView> =
+        st.tensors().into_iter().collect();
+    let float = |name: &str, view: &safetensors::tensor::TensorView| -> Result<Tensor> {
         let dtype = match view.dtype() {
             D::F32 => DType::F32,
             D::F16 => DType::F16,
@@ -373,11 +375,31 @@ pub fn tensors_from_bytes(
                 )))
             }
         };
+        Tensor::from_raw_buffer(view.data(), dtype, view.shape(), &Device::Cpu)
+            .map_err(|e| bad(format!("cannot read tensor `{name}`: {e}")))
+    };
+    let mut out = HashMap::new();
+    for (name, view) in &views {
+        let t = if view.dtype() == D::I8 {
+            let scale_name = format!("{name}{SCALE_SUFFIX}");
+            let Some(scales) = views.get(&scale_name) else {
+                return Err(bad(format!(
+                    "tensor `{name}` is I8 without its scales `{scale_name}`"
+                )));
+            };
+            let scales = float(&scale_name, scales)?;
+            crate::quant::dequantize(view.data(), view.shape(), &scales, name, path)?
+        } else if let Some(of) = name.strip_suffix(SCALE_SUFFIX) {
+            if views.get(of).map(|v| v.dtype()) != Some(D::I8) {
+                return Err(bad(format!("tensor `{name}` scales no I8 tensor `{of}`")));
+            }
+            continue;
+        } else {
+            float(name, view)?
+        };
         let read = |e: candle_core::Error| bad(format!("cannot read tensor `{name}`: {e}"));
         // Checked on the host, before it goes to `device`.
-        let t = Tensor::from_raw_buffer(view.data(), dtype, view.shape(), &Device::Cpu)
-            .and_then(|t| t.to_dtype(DType::F32))
-            .map_err(read)?;
+        let t = t.to_dtype(DType::F32).map_err(read)?;
         let values = t
             .flatten_all()
             .and_then(|t| t.to_vec1::<f32>())
@@ -386,7 +408,7 @@ pub fn tensors_from_bytes(
             return Err(bad(format!("tensor `{name}` holds NaN or infinite values")));
         }
         let t = t.to_device(device).map_err(read)?;
-        out.insert(name, t);
+        out.insert(name.clone(), t);
     }
     Ok(out)
 }

@@ -33,6 +33,7 @@ pub mod parallel;
 pub mod plot;
 pub mod predict;
 pub mod prep;
+pub mod quant;
 pub mod smooth;
 pub mod train;
 pub mod views;

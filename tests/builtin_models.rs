@@ -656,41 +656,71 @@ fn model_weights_fit_the_40_mb_budget() {
     assert!(bytes < 40_000_000, "{bytes} bytes of model weights");
 }
 
-/// Every built-in is stored in f16 but member 1 of `vases`, kept in f32: the 40 MB budget for
-/// model weights holds one small model in f32 beside the f16 ones. Converted to f16 the way
-/// `met::builtin::export` converts every other model, it must give the same labels on >= 99.9%
-/// of the faces of the vases fixtures. (Each model's f16 copy was also compared with its f32
-/// run on the test split at export: `f16_label_agreement` in its card.json.)
+/// Every built-in is stored in f16 or 8 bits but member 1 of `vases`, kept in f32: the 40 MB
+/// budget for model weights holds one small model in f32 beside the others. Converted to f16
+/// the way `met::builtin::export` converts other models, it must give the same labels on
+/// >= 99.9% of the faces of the vases fixtures. (Each model's stored copy was also compared
+/// with its f32 run on the test split at export: `f16_label_agreement` or
+/// `q8_label_agreement` in its card.json.)
 #[test]
 fn f16_labels_equal_f32_labels() {
+    let (agreement, _) = stored_labels_agree(met::builtin::Storage::F16);
+    assert!(agreement >= 0.999, "{agreement}");
+}
+
+/// The same for 8-bit storage (ggml's Q8_0 where the shape allows, f16 elsewhere), at about
+/// a quarter of f32's size.
+#[test]
+fn q8_labels_equal_f32_labels() {
+    let (agreement, bytes) = stored_labels_agree(met::builtin::Storage::Q8);
+    assert!(agreement >= 0.999, "{agreement}");
+    let f32_bytes = weight_bytes(&root().join("models/vases/1"));
+    assert!(
+        bytes * 100 < f32_bytes * 28,
+        "{bytes} bytes against {f32_bytes} in f32"
+    );
+}
+
+/// Label agreement of models/vases/1 (f32) with its copy exported as `storage`, on the vases
+/// fixtures, and the copy's weight bytes.
+fn stored_labels_agree(storage: met::builtin::Storage) -> (f64, u64) {
     let f32_dir = root().join("models/vases/1");
     assert!(
-        stored_as(&f32_dir, safetensors::Dtype::F32),
+        stored_as(&f32_dir, &[safetensors::Dtype::F32]),
         "models/vases/1 is the f32 reference"
     );
     let tmp = tempfile::tempdir().unwrap();
     let data = prep("coseg_vases", tmp.path());
     let card = met::builtin::find("vases").unwrap().card().unwrap();
-    let half = tmp.path().join("half");
-    met::builtin::export(&f32_dir, None, &card, &half).unwrap();
-    assert!(stored_as(&half, safetensors::Dtype::F16));
+    let copy = tmp.path().join("copy");
+    met::builtin::export(&f32_dir, None, &card, storage, &copy).unwrap();
+    use safetensors::Dtype::{F16, I8};
+    match storage {
+        met::builtin::Storage::F16 => assert!(stored_as(&copy, &[F16])),
+        met::builtin::Storage::Q8 => {
+            assert!(stored_as(&copy, &[F16, I8]) && !stored_as(&copy, &[F16]))
+        }
+    }
     let device = candle_core::Device::Cpu;
     let a = met::ensemble::load(&f32_dir, &device).unwrap();
-    let b = met::ensemble::load(&half, &device).unwrap();
+    let b = met::ensemble::load(&copy, &device).unwrap();
     assert_eq!((a.members.len(), b.members.len()), (1, 1));
     let prepared = met::data::PreparedData::open(&data).unwrap();
     let mut samples = prepared.load_split("test").unwrap();
     samples.extend(prepared.load_split("train").unwrap());
     let bundles: Vec<&met::bundle::Bundle> = samples.iter().map(|s| &s.bundle).collect();
     let agreement = met::builtin::label_agreement(&a, &b, &bundles, &device).unwrap();
-    assert!(agreement >= 0.999, "{agreement}");
+    (agreement, weight_bytes(&copy))
 }
 
-/// Whether every tensor of the model directory `dir`'s weights is stored as `dtype`.
-fn stored_as(dir: &Path, dtype: safetensors::Dtype) -> bool {
+/// Whether every tensor of the model directory `dir`'s weights is stored as one of `dtypes`.
+fn stored_as(dir: &Path, dtypes: &[safetensors::Dtype]) -> bool {
     let bytes = std::fs::read(dir.join("model.safetensors")).unwrap();
     let stored = safetensors::SafeTensors::deserialize(&bytes).unwrap();
-    stored.tensors().iter().all(|(_, t)| t.dtype() == dtype)
+    stored
+        .tensors()
+        .iter()
+        .all(|(_, t)| dtypes.contains(&t.dtype()))
 }
 
 /// `--up-score shares` needs the class shares of the training area in the model's
