@@ -171,7 +171,7 @@ impl Builtin {
         })
     }
 
-    /// The model (or ensemble) on `device`, its f16 weights widened to f32.
+    /// The model (or ensemble) on `device`, its f16 or 8-bit weights widened to f32.
     pub fn load(&self, device: &Device) -> Result<LoadedModel> {
         let members = self
             .members

@@ -658,8 +658,8 @@ fn model_weights_fit_the_40_mb_budget() {
 
 /// Every built-in is stored in f16 or 8 bits but member 1 of `vases`, kept in f32: the 40 MB
 /// budget for model weights holds one small model in f32 beside the others. Converted to f16
-/// the way `met::builtin::export` converts other models, it must give the same labels on
-/// >= 99.9% of the faces of the vases fixtures. (Each model's stored copy was also compared
+/// the way `met::builtin::export` converts other models, it must give the same labels on at
+/// least 99.9% of the faces of the vases fixtures. (Each model's stored copy was also compared
 /// with its f32 run on the test split at export: `f16_label_agreement` or
 /// `q8_label_agreement` in its card.json.)
 #[test]
