@@ -122,6 +122,21 @@ base1=(--preset small --lr 5e-4 --batch-size 4 --micro-batch 2 --schedule cosine
 target/release/examples/make_ensemble --out "$WORK/runs/coseg_vases_l4_pair/ensemble" \
   "$WORK/runs/coseg_vases_l4/best" "$WORK/runs/coseg_vases_l4_s1/best"
 cp "$WORK/runs/coseg_vases_l4/metrics.jsonl" "$WORK/runs/coseg_vases_l4_pair/metrics.jsonl"   # member 0's, for export.sh
+# SEEDS 2 AND 3 as third and fourth members (session 25, met at 2c22915, -j 1, beside up to four
+# runs, ~42 s an epoch), not chosen: best/ alone 96.32% (epoch 83) and 95.84% (73); with the
+# built-in pair (the new members in Q8_0, as they would ship) 96.72%, 96.54%, both 96.70%,
+# against the pair's 96.89% (the rule, fixed first: 0.3 points above).
+# results/coseg_vases/seeds_validation.txt.
+#   for s in 2 3; do
+#     "$MET" train --data "$WORK/prep/coseg_vases_l4_fv" --out "$WORK/runs/coseg_vases_l4_s$s" \
+#       "${base1[@]:0:10}" --seed $s --rotate up --stretch 0.15 --epochs 150 --val-split val -j 1
+#     target/release/examples/export_builtin --run "$WORK/runs/coseg_vases_l4_s$s/best" --name v$s \
+#       --data-set coseg_vases --description - --eval results/coseg_vases/eval.json --epochs 150 \
+#       --preset small --command - --data "$WORK/prep/coseg_vases_l4" --storage q8 --out "$WORK/q8/vases_s$s"
+#   done
+#   target/release/examples/make_ensemble --out "$WORK/runs/vases_quad" models/vases/0 models/vases/1 \
+#     "$WORK/q8/vases_s2" "$WORK/q8/vases_s3"          (and the two trios likewise)
+#   "$MET" eval --data "$WORK/prep/coseg_vases_l4_fv" --split val --model "$WORK/runs/vases_quad"
 # The same on aliens (stopped at epoch 111 of 150) and chairs (80 epochs), not chosen: aliens
 # 97.59% with --smooth 64 --smooth-crease 0.1 against 98.77%, chairs 98.78% against 99.11%:
 #   for set in coseg_aliens coseg_chairs; do        (once each set's shipped run is trained)
