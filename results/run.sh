@@ -682,6 +682,34 @@ cp "$WORK/runs/coseg_vases_l4_s1/metrics.jsonl" results/coseg_vases/metrics_memb
 cp "$WORK/runs/coseg_vases_l4_s1/best/model.safetensors" models/vases/1/model.safetensors
 RUN=coseg_aliens_h16_all PREP=coseg_aliens_h16_all CHECKPOINT=last SMOOTH=64 SMOOTH_CREASE=0.1 results/export.sh coseg_aliens aliens \
   "COSEG tele-aliens: four parts; heat kernel signatures, trained on every training mesh" - 150 "see results/run.sh (coseg_aliens)" "$WORK"
+# TWO SEEDS ON ALIENS (session 25, met at 2c22915, -j 1, beside up to four runs): E and E1
+# above trained again on V40, and the mean of their last/ models, smoothed: 98.52% against
+# 97.79% (E) and 97.87% (E1); the rule, fixed first: 0.3 points above both
+# (results/coseg_aliens/v40_validation.txt). So the aliens built-in is the model exported above
+# with the seed-1 recipe trained on all 169 as a second member, both in Q8_0 (the 40 MB budget):
+#   "$MET" train --data "$WORK/prep/coseg_aliens_h16_v40" --out "$WORK/runs/coseg_aliens_h16_v40_s1" "${base1[@]}" "${v40[@]}"
+#   target/release/examples/make_ensemble --out "$WORK/runs/aliens_v40_pair" \
+#     "$WORK/runs/coseg_aliens_h16_v40/last" "$WORK/runs/coseg_aliens_h16_v40_s1/last"
+#   "$MET" eval --data "$WORK/prep/coseg_aliens_h16_v40" --split val --model "$WORK/runs/aliens_v40_pair" \
+#     --smooth 64 --smooth-crease 0.1
+"$MET" train --data "$WORK/prep/coseg_aliens_h16_all" --out "$WORK/runs/coseg_aliens_h16_all_s1" "${base1[@]}" \
+  --rotate up --stretch 0.15 --epochs 150 --val-split val -j 1
+for m in 0 1; do   # member 0: the f16 model exported above; member 1: the new run
+  src=models/aliens; [ $m = 1 ] && src=$WORK/runs/coseg_aliens_h16_all_s1/last
+  target/release/examples/export_builtin --run "$src" --name a$m --data-set coseg_aliens --description - \
+    --eval results/coseg_aliens/eval.json --epochs 150 --preset small --command - \
+    --data "$WORK/prep/coseg_aliens_h16_all" --storage q8 --out "$WORK/q8/aliens$m"
+done
+target/release/examples/make_ensemble --out "$WORK/runs/aliens_pair_q8" "$WORK/q8/aliens0" "$WORK/q8/aliens1"
+target/release/examples/make_ensemble --out "$WORK/runs/aliens_pair_f32" models/aliens "$WORK/runs/coseg_aliens_h16_all_s1/last"
+target/release/examples/label_agreement --a "$WORK/runs/aliens_pair_f32" --b "$WORK/runs/aliens_pair_q8" \
+  --data "$WORK/prep/coseg_aliens_h16_all"                  # 0.99984: the card's q8_label_agreement
+"$MET" eval --data "$WORK/prep/coseg_aliens_h16_all" --model "$WORK/runs/aliens_pair_q8" --smooth 64 --smooth-crease 0.1 \
+  > results/coseg_aliens/eval.json                         # and --turn > eval_turned.json
+cp "$WORK/runs/coseg_aliens_h16_all_s1/metrics.jsonl" results/coseg_aliens/metrics_member1.jsonl
+#   models/aliens/ then holds 0/ and 1/ (config.json and model.safetensors of each Q8_0 export),
+#   ensemble.json, and card.json with the new test figures, preset "small (two seeds)" and
+#   q8_label_agreement (session 25 wrote it with a few lines of Python from those files).
 # The human model labels each mesh as the mean over 4 headings (HEADINGS=4, its default
 # --headings): labels that do not depend on heading. On the old validation split, with the
 # epoch-78 model and --up auto: 94.25% against 94.21% with 1 heading and 94.24% with 8; on

@@ -101,8 +101,12 @@ fn met_models_lists_the_four() {
         let eval: serde_json::Value = serde_json::from_str(&eval.unwrap()).unwrap();
         assert_eq!(c["test_area_accuracy"], eval["area_accuracy"], "{set}");
         assert_eq!(c["data_set"], set);
-        // f16 storage was checked against f32 on the whole test split at export.
+        // f16 storage was checked against f32 on the whole test split at export, and 8-bit
+        // storage likewise where a model has 8-bit members.
         assert!(c["f16_label_agreement"].as_f64().unwrap() >= 0.999, "{c}");
+        if let Some(q8) = c.get("q8_label_agreement") {
+            assert!(q8.as_f64().unwrap() >= 0.999, "{c}");
+        }
     }
 }
 
