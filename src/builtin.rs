@@ -406,7 +406,7 @@ fn export_model(
     crate::atomic::write_json(&out.join(checkpoint::CONFIG_FILE), &info)?;
     crate::atomic::write_bytes(
         &out.join(checkpoint::WEIGHTS_FILE),
-        &crate::quant::serialize(&stored, None)?,
+        &checkpoint::tensors_to_bytes_with(&stored, None)?,
     )
 }
 

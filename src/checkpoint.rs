@@ -201,11 +201,16 @@ pub fn tensors_to_bytes(tensors: &[(String, Tensor)]) -> Result<Vec<u8>> {
     tensors_to_bytes_with(tensors, None)
 }
 
-fn tensors_to_bytes_with(
-    tensors: &[(String, Tensor)],
+/// [`tensors_to_bytes`] of any safetensors view (a [`Tensor`], or a
+/// [`crate::quant::Stored`] tensor), with `metadata`.
+pub fn tensors_to_bytes_with<'a, V>(
+    tensors: &'a [(String, V)],
     metadata: Option<HashMap<String, String>>,
-) -> Result<Vec<u8>> {
-    let mut sorted: Vec<&(String, Tensor)> = tensors.iter().collect();
+) -> Result<Vec<u8>>
+where
+    &'a V: safetensors::View,
+{
+    let mut sorted: Vec<&(String, V)> = tensors.iter().collect();
     sorted.sort_by(|a, b| a.0.cmp(&b.0));
     let views = sorted.iter().map(|(k, t)| (k.as_str(), t));
     safetensors::serialize(views, metadata)

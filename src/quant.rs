@@ -57,8 +57,12 @@ impl safetensors::View for &Stored {
 pub fn store(tensors: &[(String, Tensor)], storage: Storage) -> Result<Vec<(String, Stored)>> {
     let mut out = Vec::new();
     for (name, t) in tensors {
-        match (storage, quantize(t)?) {
-            (Storage::Q8, Some((q, scales))) => {
+        let quantized = match storage {
+            Storage::Q8 => quantize(t)?,
+            Storage::F16 => None,
+        };
+        match quantized {
+            Some((q, scales)) => {
                 let q = Stored {
                     dtype: safetensors::Dtype::I8,
                     shape: t.dims().to_vec(),
@@ -67,21 +71,10 @@ pub fn store(tensors: &[(String, Tensor)], storage: Storage) -> Result<Vec<(Stri
                 out.push((name.clone(), q));
                 out.push((format!("{name}{SCALE_SUFFIX}"), half(&scales)?));
             }
-            _ => out.push((name.clone(), half(t)?)),
+            None => out.push((name.clone(), half(t)?)),
         }
     }
     Ok(out)
-}
-
-/// safetensors bytes of `stored` (sorted by name), with `metadata`.
-pub fn serialize(
-    stored: &[(String, Stored)],
-    metadata: Option<std::collections::HashMap<String, String>>,
-) -> Result<Vec<u8>> {
-    let mut sorted: Vec<(&str, &Stored)> = stored.iter().map(|(k, s)| (k.as_str(), s)).collect();
-    sorted.sort_by(|a, b| a.0.cmp(b.0));
-    safetensors::serialize(sorted, metadata)
-        .map_err(|e| Error::invalid(format!("safetensors serialisation: {e}")))
 }
 
 fn half(t: &Tensor) -> Result<Stored> {
@@ -243,7 +236,8 @@ mod tests {
         let stored = store(&[("w".into(), ramp(&[2, 32]))], Storage::Q8).unwrap();
         let path: &std::path::Path = "m.safetensors".as_ref();
         let read = |s: &[(String, Stored)]| {
-            crate::checkpoint::tensors_from_bytes(&serialize(s, None).unwrap(), path, &Device::Cpu)
+            let bytes = crate::checkpoint::tensors_to_bytes_with(s, None).unwrap();
+            crate::checkpoint::tensors_from_bytes(&bytes, path, &Device::Cpu)
         };
         let t = read(&stored).unwrap();
         assert_eq!(t.keys().collect::<Vec<_>>(), ["w"]);
