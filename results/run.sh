@@ -720,3 +720,28 @@ RUN=human_seg_hks PREP=human_e32_h16 CHECKPOINT=ensemble UP=auto HEADINGS=4 UP_S
   "head,hand,lower arm,upper arm,torso,upper leg,lower leg,foot" 49 "see results/run.sh (human_seg)" "$WORK"
 cp "$WORK/runs/human_seg_e32h16/metrics.jsonl" results/human_seg/metrics_member1.jsonl
 cp "$WORK/runs/human_seg_e32h16_s1/metrics.jsonl" results/human_seg/metrics_member2.jsonl
+#
+# A SECOND CHAIRS MEMBER AND A THIRD VASES MEMBER (session 26, met at ee4f414, C1 and V3 at -j 1
+# side by side, C1p at -j 2 alone), not chosen: each holds out the shipped run's validation
+# meshes (fixed_val), so it trains on the shipped members' meshes and the candidate ensemble is
+# what would ship; the rule, fixed first: 0.3 points above the shipped model and above the new
+# member alone on those meshes (results/second_members_validation.txt).
+#   "$MET" prep "$DATA/coseg_chairs" -o "$WORK/prep/coseg_chairs_h16" --hks 16
+#   "$MET" prep "$DATA/coseg_vases" -o "$WORK/prep/coseg_vases_l4_h16" --lambda 4 --hks 16
+#   fixed_val "$WORK/prep/coseg_chairs_h16" "$WORK/runs/coseg_chairs" "$WORK/prep/coseg_chairs_h16_fv"
+#   fixed_val "$WORK/prep/coseg_chairs" "$WORK/runs/coseg_chairs" "$WORK/prep/coseg_chairs_fv"
+#   fixed_val "$WORK/prep/coseg_vases_l4_h16" "$WORK/runs/coseg_vases" "$WORK/prep/coseg_vases_l4_h16_fv"
+#   "$MET" train --data "$WORK/prep/coseg_chairs_h16_fv" --out "$WORK/runs/chairs_C1" "${base1[@]}" \
+#     --rotate up --stretch 0.15 --epochs 80 --val-split val -j 1
+#   "$MET" train --data "$WORK/prep/coseg_chairs_fv" --out "$WORK/runs/chairs_C1p" "${base1[@]}" \
+#     --rotate up --stretch 0.15 --epochs 80 --val-split val -j 2
+#   "$MET" train --data "$WORK/prep/coseg_vases_l4_h16_fv" --out "$WORK/runs/vases_V3" "${base1[@]:0:10}" \
+#     --seed 2 --rotate up --stretch 0.15 --epochs 150 --val-split val -j 1
+#   target/release/examples/export_builtin --run "$WORK/runs/chairs_C1/best" --name c1 --data-set coseg_chairs \
+#     --description - --classes back,seat,legs --eval results/coseg_chairs/eval.json --epochs 80 \
+#     --preset small --command - --data "$WORK/prep/coseg_chairs_h16" --storage q8 --out "$WORK/q8/C1"
+#     (C1p and V3 likewise; V3 without --classes, --data "$WORK/prep/coseg_vases_l4_h16")
+#   target/release/examples/make_ensemble --out "$WORK/runs/chairs_pair" models/chairs "$WORK/q8/C1"
+#   target/release/examples/make_ensemble --out "$WORK/runs/vases_trio" models/vases/0 models/vases/1 "$WORK/q8/V3"
+#   "$MET" eval --data "$WORK/prep/coseg_chairs_h16_fv" --split val --model "$WORK/runs/chairs_pair"
+#   "$MET" eval --data "$WORK/prep/coseg_vases_l4_h16_fv" --split val --model "$WORK/runs/vases_trio"
