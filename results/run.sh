@@ -740,7 +740,8 @@ cp "$WORK/runs/human_seg_e32h16_s1/metrics.jsonl" results/human_seg/metrics_memb
 #   target/release/examples/export_builtin --run "$WORK/runs/chairs_C1/best" --name c1 --data-set coseg_chairs \
 #     --description - --classes back,seat,legs --eval results/coseg_chairs/eval.json --epochs 80 \
 #     --preset small --command - --data "$WORK/prep/coseg_chairs_h16" --storage q8 --out "$WORK/q8/C1"
-#     (C1p and V3 likewise; V3 without --classes, --data "$WORK/prep/coseg_vases_l4_h16")
+#   (V4: the V3 line with --seed 3 and -j 2; C1p, V3 and V4 exported likewise, V3 and V4 without
+#   --classes, with --data "$WORK/prep/coseg_vases_l4_h16"; the pair V3 + V4: 97.31%)
 #   target/release/examples/make_ensemble --out "$WORK/runs/chairs_pair" models/chairs "$WORK/q8/C1"
 #   target/release/examples/make_ensemble --out "$WORK/runs/vases_trio" models/vases/0 models/vases/1 "$WORK/q8/V3"
 #   "$MET" eval --data "$WORK/prep/coseg_chairs_h16_fv" --split val --model "$WORK/runs/chairs_pair"
