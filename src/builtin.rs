@@ -1,7 +1,8 @@
 //! Built-in models: the trained models of `models/<name>/` are compiled into the binary
-//! (build.rs), with f16 weights (but member 1 of `vases`, kept in f32 as the reference of the
-//! storage tests in tests/builtin_models.rs; [`export`] can also store 8-bit weights,
-//! [`crate::quant`]), so `met predict mesh.obj -o labels.json` works with nothing but the binary. `--model NAME` picks one, `--model DIR` a trained model directory instead.
+//! (build.rs), with f16 or 8-bit (Q8_0, [`crate::quant`]; `aliens`) weights, but member 1 of
+//! `vases`, kept in f32 as the reference of the storage tests in tests/builtin_models.rs. So
+//! `met predict mesh.obj -o labels.json` works with nothing but the binary. `--model NAME`
+//! picks one, `--model DIR` a trained model directory instead.
 
 use crate::checkpoint::{self, LoadedModel, ModelInfo};
 use crate::error::{Error, Result};
