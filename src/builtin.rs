@@ -313,6 +313,9 @@ fn prep_line(prep: &crate::prep::PrepSettings) -> String {
     if prep.hks != d.hks {
         flags.push(format!("--hks {}", prep.hks));
     }
+    if prep.hks_basis != d.hks_basis {
+        flags.push(format!("--hks-basis {}", prep.hks_basis));
+    }
     if prep.lambda != d.lambda {
         flags.push(format!("--lambda {}", prep.lambda));
     }

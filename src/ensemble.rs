@@ -172,7 +172,15 @@ fn check_compatible(a: &ModelInfo, b: &ModelInfo) -> std::result::Result<(), Str
             a.classes.join(", ")
         ));
     }
-    let but_hks = |i: &ModelInfo| crate::prep::PrepSettings { hks: 0, ..i.prep };
+    // A member without a signature runs beside one with it, whatever its basis.
+    let but_hks = |i: &ModelInfo| crate::prep::PrepSettings {
+        hks: 0,
+        hks_basis: 0,
+        ..i.prep
+    };
+    if a.prep.hks > 0 && b.prep.hks > 0 && a.prep.hks_basis != b.prep.hks_basis {
+        return Err("another --hks-basis (config.json `prep`)".into());
+    }
     if but_hks(a) != but_hks(b) {
         return Err("other prep settings (config.json `prep`)".into());
     }
@@ -401,10 +409,29 @@ mod tests {
             ..prep
         };
         prep_model_dir(&c, other, 0.0);
-        let e = write(&[a, c], &tmp.path().join("ens2"))
+        let e = write(&[a.clone(), c], &tmp.path().join("ens2"))
             .unwrap_err()
             .to_string();
         assert!(e.contains("other prep settings"), "{e}");
+        // A member without a signature runs beside one with a finer one; two signatures of
+        // other bases cannot share the ensemble's columns.
+        let finer = PrepSettings {
+            hks_basis: 4,
+            ..with_hks
+        };
+        let d = tmp.path().join("d");
+        prep_model_dir(&d, finer, 0.2);
+        let both = load_written(&[a.clone(), d.clone()], &tmp.path().join("ens3"));
+        assert_eq!(both.info.prep, finer);
+        let e = write(&[b, d], &tmp.path().join("ens4"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("another --hks-basis"), "{e}");
+    }
+
+    fn load_written(inputs: &[PathBuf], out: &Path) -> LoadedModel {
+        write(inputs, out).unwrap();
+        load(out, &Device::Cpu).unwrap()
     }
 
     #[test]

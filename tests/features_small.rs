@@ -122,6 +122,7 @@ fn strip_has_path_spectrum() {
             eigenvectors: 16,
             lambda: 8.0,
             hks: 0,
+            hks_basis: 0,
         },
     );
     let want: Vec<Vec<u32>> = vec![
@@ -148,6 +149,7 @@ fn strip_has_path_spectrum() {
             eigenvectors: 2,
             lambda: 2.0,
             hks: 0,
+            hks_basis: 0,
         },
     );
     assert_eq!(f.num_clusters, 4);
@@ -166,6 +168,7 @@ fn cube_is_one_component_of_degree_three() {
             eigenvectors: 4,
             lambda: 2.0,
             hks: 0,
+            hks_basis: 0,
         },
     );
     assert_eq!(f.num_components, 1);
@@ -288,6 +291,7 @@ fn bad_input_is_an_error_not_a_panic() {
         eigenvectors: 16,
         lambda: 0.0,
         hks: 0,
+        hks_basis: 0,
     };
     assert!(features::compute(&mesh(&tri, &[[0, 1, 2]]), &bad_lambda).is_err());
     // a degenerate (zero-area) face is not an error, and gives no NaN
@@ -437,6 +441,7 @@ fn heat_kernel_signature_columns_follow_the_rows_and_ignore_bending() {
         eigenvectors: e,
         lambda: 4.0,
         hks: 0,
+        hks_basis: 0,
     };
     let with = FeatureSettings { hks: h, ..plain };
     let flat = grid(8, 3, false);
@@ -464,6 +469,33 @@ fn heat_kernel_signature_columns_follow_the_rows_and_ignore_bending() {
             .fold((f32::MAX, 0f32), |(l, u), &x| (l.min(x), u.max(x)));
         assert!(hi - lo > 1e-3, "column {j} is constant");
     }
+    // --hks-basis: a larger basis changes the signature only; the E-pair basis is the default.
+    let same = FeatureSettings {
+        hks_basis: e,
+        ..with
+    };
+    assert_eq!(features::compute(&flat, &same).unwrap(), b);
+    let finer = features::compute(
+        &flat,
+        &FeatureSettings {
+            hks_basis: 20,
+            ..with
+        },
+    )
+    .unwrap();
+    assert_eq!((finer.features.len(), &finer.cluster), (f * wb, &b.cluster));
+    assert_eq!(finer.eigenvalues, b.eigenvalues);
+    let sig = |x: &features::Features, i: usize| x.features[i * wb + wa..(i + 1) * wb].to_vec();
+    for i in 0..f {
+        assert_eq!(
+            finer.features[i * wb..i * wb + wa],
+            b.features[i * wb..i * wb + wa]
+        );
+    }
+    assert!(
+        (0..f).any(|i| sig(&finer, i) != sig(&b, i)),
+        "20 pairs gave the 6-pair signature"
+    );
     let bent = features::compute(&grid(8, 3, true), &with).unwrap();
     assert_ne!(
         bent.features[..9],

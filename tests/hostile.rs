@@ -96,6 +96,7 @@ fn tiny_model(dir: &Path, prep: PrepSettings) -> (PathBuf, ModelInfo, VarMap) {
         heads: 2,
         dropout: 0.0,
         max_clusters: 256,
+        skip_columns: 0,
     };
     let info = ModelInfo::new(cfg, prep, vec!["a".into(), "b".into()], Attention::Compact);
     let varmap = VarMap::new();

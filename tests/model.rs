@@ -14,10 +14,12 @@ const PATHS: [Attention; 2] = [Attention::Dense, Attention::Compact];
 fn one_backward_pass_reaches_every_variable() {
     let mesh = reference_bundle(VASES, 5);
     let bundles = [&mesh];
-    let cfg = config("small", &bundles, 2);
-    let (varmap, model) = seeded_model(&cfg, 1);
-    let b = batch(&bundles);
-    for attention in PATHS {
+    // skip_columns 12: the embedding reads a narrowed copy of the features.
+    for (attention, skip) in [0, 12].into_iter().flat_map(|s| PATHS.map(|a| (a, s))) {
+        let mut cfg = config("small", &bundles, 2);
+        cfg.skip_columns = skip;
+        let (varmap, model) = seeded_model(&cfg, 1);
+        let b = batch(&bundles);
         let logits = model.forward(&b, attention, true).unwrap();
         let grads = loss(&logits, &bundles).unwrap().backward().unwrap();
         let data = varmap.data().lock().unwrap();
@@ -162,6 +164,46 @@ fn refuses_batches_the_model_cannot_read() {
     cfg.heads = 3;
     let vb = candle_nn::VarBuilder::zeros(candle_core::DType::F32, &Device::Cpu);
     assert!(MeT::new(&cfg, vb).is_err());
+}
+
+/// A model with skip_columns 12 does not read the coordinates and the normal: changing them
+/// leaves its logits as they were, bit for bit, on both paths; changing a later column does not.
+#[test]
+fn skip_columns_hides_the_leading_columns() {
+    let mesh = reference_bundle(VASES, 3);
+    let d = mesh.feature_dim();
+    let mut cfg = config("small", &[&mesh], 2);
+    cfg.skip_columns = 12;
+    let (_, model) = seeded_model(&cfg, 6);
+    let mut moved = mesh.clone();
+    let mut later = mesh.clone();
+    for i in 0..mesh.meta.num_faces {
+        for c in 0..12 {
+            moved.features[i * d + c] = 3.0 * moved.features[i * d + c] + 0.5;
+        }
+        later.features[i * d + 12] += 0.5;
+    }
+    for attention in PATHS {
+        let logits = |x: &met::bundle::Bundle| {
+            let l = model.forward(&batch(&[x]), attention, false).unwrap();
+            l.flatten_all().unwrap().to_vec1::<f32>().unwrap()
+        };
+        let base = logits(&mesh);
+        assert_eq!(
+            base,
+            logits(&moved),
+            "{attention:?}: columns 0..12 were read"
+        );
+        assert_ne!(
+            base,
+            logits(&later),
+            "{attention:?}: column 12 was not read"
+        );
+    }
+    cfg.skip_columns = d;
+    let vb = candle_nn::VarBuilder::zeros(candle_core::DType::F32, &Device::Cpu);
+    let err = MeT::new(&cfg, vb).err().unwrap().to_string();
+    assert!(err.contains("skip_columns"), "{err}");
 }
 
 #[test]

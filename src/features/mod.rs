@@ -26,6 +26,10 @@ pub struct FeatureSettings {
     /// H, heat-kernel-signature columns after the eigenvectors (default 0: DESIGN.md's rows).
     #[serde(default)]
     pub hks: usize,
+    /// Eigenpairs the signature sums over: more than E gives it finer detail than the
+    /// eigenvector columns carry (0: the E eigenvectors).
+    #[serde(default)]
+    pub hks_basis: usize,
 }
 
 impl Default for FeatureSettings {
@@ -34,6 +38,7 @@ impl Default for FeatureSettings {
             eigenvectors: 16,
             lambda: 8.0,
             hks: 0,
+            hks_basis: 0,
         }
     }
 }
@@ -97,7 +102,14 @@ pub fn compute(mesh: &Mesh, settings: &FeatureSettings) -> crate::Result<Feature
 
     let e = settings.eigenvectors;
     let lap = laplacian::Laplacian::new(&graph);
-    let spectrum = eigen::smallest_nontrivial(&lap, e)?;
+    // One solve for both: the eigenvector columns are the first E of the signature's basis.
+    let basis = match settings.hks_basis {
+        b if b > 0 && settings.hks > 0 => b,
+        _ => e,
+    };
+    let solved = eigen::smallest_nontrivial(&lap, e.max(basis))?;
+    let spectrum = leading(&solved, mesh.faces.len(), e);
+    let signature_basis = leading(&solved, mesh.faces.len(), basis);
 
     // rows t_i in f64: Ward runs on these, as sklearn ran on the float64 features.
     let width = feature_width(e, 0);
@@ -120,7 +132,7 @@ pub fn compute(mesh: &Mesh, settings: &FeatureSettings) -> crate::Result<Feature
     );
     let cluster = ward::ward_labels(&rows, width, &graph.neighbors, num_clusters);
     let num_clusters = cluster.iter().max().map_or(0, |&m| m as usize + 1);
-    let features = with_hks(&rows, width, &spectrum, settings.hks);
+    let features = with_hks(&rows, width, &signature_basis, settings.hks);
 
     Ok(Features {
         vertices,
@@ -132,6 +144,24 @@ pub fn compute(mesh: &Mesh, settings: &FeatureSettings) -> crate::Result<Feature
         eigenvalues: spectrum.values,
         num_components: graph.num_components,
     })
+}
+
+/// The first `k` eigenpairs of `s` (all of them when it holds no more): vectors [F, k].
+fn leading(s: &eigen::Spectrum, faces: usize, k: usize) -> eigen::Spectrum {
+    let width = s.vectors.len().checked_div(faces).unwrap_or(0);
+    if k >= width {
+        return s.clone();
+    }
+    eigen::Spectrum {
+        values: s.values.iter().copied().take(k).collect(),
+        vectors: s
+            .vectors
+            .chunks_exact(width)
+            .flat_map(|r| &r[..k])
+            .copied()
+            .collect(),
+        solver: s.solver,
+    }
 }
 
 /// The rows t_i (width 12 + E) as f32, each followed by its H signature entries. Ward has

@@ -65,6 +65,12 @@ pub struct Config {
     pub dropout: f64,
     /// Rows of the cluster embedding: the most clusters a mesh may have.
     pub max_clusters: usize,
+    /// Leading feature columns the model does not read (`embed` takes in_dim - skip_columns).
+    /// 12 leaves out the vertex coordinates and the normal: such a model sees the eigenvectors
+    /// and heat kernel signatures only, which do not move when a body turns or bends. 0 where
+    /// config.json has no such field (models from before it).
+    #[serde(default)]
+    pub skip_columns: usize,
 }
 
 impl Config {
@@ -79,6 +85,7 @@ impl Config {
             heads: 4,
             dropout: 0.1,
             max_clusters: 256,
+            skip_columns: 0,
         }
     }
 
@@ -93,6 +100,7 @@ impl Config {
             heads: 8,
             dropout: 0.1,
             max_clusters: 256,
+            skip_columns: 0,
         }
     }
 
@@ -125,6 +133,12 @@ impl Config {
                 self.d_t, self.d_p, self.heads
             ));
         }
+        if self.skip_columns >= self.in_dim {
+            return bad(format!(
+                "skip_columns {} leaves none of the {} feature columns",
+                self.skip_columns, self.in_dim
+            ));
+        }
         if !(0.0..1.0).contains(&self.dropout) {
             return bad(format!("dropout {} must lie in [0, 1)", self.dropout));
         }
@@ -143,7 +157,7 @@ impl Config {
         let (t, p) = (self.d_t as u64, self.d_p as u64);
         let w = t.max(p);
         let per_layer = 3 * 4 * w * w + 3 * w * w;
-        self.in_dim as u64 * t
+        (self.in_dim - self.skip_columns.min(self.in_dim)) as u64 * t
             + self.max_clusters as u64 * p
             + self.layers as u64 * per_layer
             + t * t

@@ -47,7 +47,7 @@ use std::sync::Mutex;
 /// The model. Build with [`MeT::new`]; weights live under the checkpoint keys of DESIGN.md.
 pub struct MeT {
     cfg: Config,
-    /// in_dim -> d_t
+    /// in_dim - skip_columns -> d_t
     embed: Linear,
     /// [max_clusters, d_p]
     cluster_embed: Embedding,
@@ -81,7 +81,8 @@ impl MeT {
             .collect::<Result<Vec<_>>>()?;
         Ok(Self {
             cfg: cfg.clone(),
-            embed: Linear::new(cfg.in_dim, cfg.d_t, vb.pp("embed"))?.with_ops(ops),
+            embed: Linear::new(cfg.in_dim - cfg.skip_columns, cfg.d_t, vb.pp("embed"))?
+                .with_ops(ops),
             cluster_embed: candle_nn::embedding(cfg.max_clusters, cfg.d_p, vb.pp("cluster_embed"))?,
             layers,
             head0: Linear::new(cfg.d_t, cfg.d_t, vb.pp("head.0"))?.with_ops(ops),
@@ -158,9 +159,18 @@ impl MeT {
         }
     }
 
-    /// E = Dropout(ReLU(FF_t(t))). features: [B, R, in_dim] -> [B, R, d_t]
+    /// E = Dropout(ReLU(FF_t(t))), on the columns after `skip_columns`.
+    /// features: [B, R, in_dim] -> [B, R, d_t]
     fn embed(&self, features: &Tensor, rng: Option<&DropoutRng>) -> Result<Tensor> {
-        let x = features.to_dtype(DType::F32)?;
+        let skip = self.cfg.skip_columns;
+        let read = if skip == 0 {
+            features.clone()
+        } else {
+            features
+                .narrow(2, skip, self.cfg.in_dim - skip)?
+                .contiguous()?
+        };
+        let x = read.to_dtype(DType::F32)?;
         self.dropout.forward(&self.embed.forward_relu(&x)?, rng)
     }
 

@@ -34,6 +34,10 @@ pub struct PrepArgs {
     /// unlike coordinates; needs --eigenvectors >= 1, whose eigenpairs it sums over.
     #[arg(long, default_value_t = PrepSettings::default().hks, value_name = "H")]
     pub hks: usize,
+    /// K: the signature sums over the K smallest eigenpairs instead of the E eigenvectors'
+    /// (0: E). More pairs give it finer detail (a hand, a knee) without adding columns.
+    #[arg(long, default_value_t = PrepSettings::default().hks_basis, value_name = "K")]
+    pub hks_basis: usize,
     /// Lambda: a mesh with V vertices gets round(V / lambda) Ward clusters.
     #[arg(long, default_value_t = PrepSettings::default().lambda)]
     pub lambda: f64,
@@ -54,6 +58,7 @@ impl PrepArgs {
             eigenvectors: self.eigenvectors,
             lambda: self.lambda,
             hks: self.hks,
+            hks_basis: self.hks_basis,
         }
     }
 }

@@ -18,6 +18,9 @@ pub struct PrepSettings {
     /// H heat-kernel-signature columns after the eigenvectors (0: none; older settings lack it).
     #[serde(default)]
     pub hks: usize,
+    /// Eigenpairs the signature sums over (0: the E eigenvectors; older settings lack it).
+    #[serde(default)]
+    pub hks_basis: usize,
 }
 
 impl Default for PrepSettings {
@@ -29,6 +32,7 @@ impl Default for PrepSettings {
             eigenvectors: 16,
             lambda: 8.0,
             hks: 0,
+            hks_basis: 0,
         }
     }
 }
@@ -81,7 +85,10 @@ impl PrepSettings {
         if self.hks > MAX_HKS {
             return over("--hks", self.hks, MAX_HKS);
         }
-        if self.hks > 0 && self.eigenvectors == 0 {
+        if self.hks_basis > MAX_EIGENVECTORS {
+            return over("--hks-basis", self.hks_basis, MAX_EIGENVECTORS);
+        }
+        if self.hks > 0 && self.eigenvectors == 0 && self.hks_basis == 0 {
             return Err(Error::invalid(
                 "--hks needs eigenvectors to sum over (--eigenvectors 0 given)",
             ));
@@ -94,6 +101,7 @@ impl PrepSettings {
             eigenvectors: self.eigenvectors,
             lambda: self.lambda,
             hks: self.hks,
+            hks_basis: self.hks_basis,
         }
     }
 }
