@@ -459,8 +459,11 @@ fn check_saved_config(info: &ModelInfo, bytes: &[u8], path: &Path) -> Result<()>
     let Some(saved) = header.metadata().as_ref().and_then(|m| m.get(CONFIG_KEY)) else {
         return Ok(());
     };
-    let saved: serde_json::Value = serde_json::from_str(saved)
-        .map_err(|_| bad(format!("metadata `{CONFIG_KEY}` is not JSON")))?;
+    // Through `Config` and back, so that a field added since the file was written
+    // (`skip_columns`) reads as its default, as it does in config.json.
+    let saved: crate::model::Config = serde_json::from_str(saved)
+        .map_err(|_| bad(format!("metadata `{CONFIG_KEY}` is not a model config")))?;
+    let saved = serde_json::to_value(&saved).map_err(|e| bad(e.to_string()))?;
     let given = serde_json::to_value(&info.model).map_err(|e| bad(e.to_string()))?;
     if let Some(obj) = given.as_object() {
         // Dropout only acts in training: a changed value is no mismatch for inference.

@@ -455,6 +455,16 @@ fn inconsistent_model_directories_are_refused() {
     fails_with(&predict(), &["config.json", "layers is 0"]);
     met::atomic::write_json(&cfg_path, &info).unwrap();
     succeeds(&predict());
+    // Weights saved before `skip_columns` existed (the built-ins among them) lack it in their
+    // saved config: it reads as its default, 0, as in config.json.
+    let mut old = serde_json::to_value(&info.model).unwrap();
+    old.as_object_mut().unwrap().remove("skip_columns");
+    let saved =
+        std::collections::HashMap::from([(checkpoint::CONFIG_KEY.to_string(), old.to_string())]);
+    let bytes = checkpoint::tensors_to_bytes_with(&tensors, Some(saved)).unwrap();
+    std::fs::write(&weights, bytes).unwrap();
+    succeeds(&predict());
+    std::fs::write(&weights, &good).unwrap();
 }
 
 #[test]
