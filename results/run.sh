@@ -517,6 +517,37 @@ target/release/examples/make_ensemble --out "$WORK/runs/human_seg_hks/ensemble" 
   "$WORK/runs/human_seg_wide/last" "$WORK/runs/human_seg_e32h16/last" "$WORK/runs/human_seg_e32h16_s1/last"
 cp "$WORK/runs/human_seg_wide/metrics.jsonl" "$WORK/runs/human_seg_hks/metrics.jsonl"   # member 0's, for export.sh
 #
+# THE SIGNATURE OVER 128 EIGENPAIRS (session 27, met at 1ab3367 / 4e7d0f7, -j 1, two runs side by
+# side, ~25-85 s an epoch, on an AMD EPYC without AVX-512): `met prep --hks-basis 128` sums the
+# signature over the 128 smallest eigenpairs instead of the 32 eigenvectors' (finer detail, same
+# columns; the 44 before it unchanged). The two small recipes on it (H0, H1) against replicas of
+# the shipped trio trained here (W, S0, S1), on val_adobe with the shipped flags as given / --turn
+# axes / --turn any (--turn-seed 0): W + S0 + S1 87.53 / 87.51 / 87.41 (mean 87.48), W + H0 + H1
+# 88.04 / 88.04 / 87.79 (87.96). The rule, fixed first: 0.3 points on the mean; adopted, so the
+# built-in's small members are the two recipes on that data trained on every training person
+# (F0, F1), beside the shipped wider member. An intrinsic member (--config '{"dropout": 0.3,
+# "skip_columns": 12}': no coordinates or normal) was stopped at epoch 13, 5 points below the
+# seed-0 recipe as trained. Every figure: results/human_seg/hks_basis_validation.txt.
+"$MET" prep "$yup" -o "$WORK/prep/human_e32_h16_b128" --eigenvectors 32 --hks 16 --hks-basis 128
+target/release/examples/split_family --data "$WORK/prep/human_e32_h16_b128" --out "$WORK/prep/human_e32_h16_b128_fd" \
+  --prefix adobe__ --name val_adobe
+e32bfd=(--data "$WORK/prep/human_e32_h16_b128_fd" --val-split val_adobe "${e32[@]}")
+"$MET" train "${e32bfd[@]}" "${base[@]}" --stop-at 43 --out "$WORK/runs/human_b128_fd_s0"    # H0
+"$MET" train "${e32bfd[@]}" "${base1[@]}" --stop-at 38 --out "$WORK/runs/human_b128_fd_s1"   # H1
+#   (W, S0 and S1: the human_e32_fd_wide, human_e32h16_fd_s0 and human_e32h16_fd_s1 lines above, again)
+#   target/release/examples/make_ensemble --out "$WORK/runs/human_b128_fd_trio" "$WORK/runs/human_e32_fd_wide/last" \
+#     "$WORK/runs/human_b128_fd_s0/last" "$WORK/runs/human_b128_fd_s1/last"
+#   (scored as the PRINCIPAL AXES loop above, with --data "$WORK/prep/human_e32_h16_b128_fd")
+#   "$MET" train "${e32hfd[@]}" "${base[@]}" --config '{"dropout": 0.3, "skip_columns": 12}' --stop-at 43 \
+#     --out "$WORK/runs/human_intrinsic_fd"                                                  # I0, stopped at 13
+# F0 was stopped after epoch 23 and resumed with -j 2 (--resume --stop-at 43 -j 2), which gives the same run:
+"$MET" train --data "$WORK/prep/human_e32_h16_b128" "${base[@]}" "${e32[@]}" --stop-at 43 --out "$WORK/runs/human_seg_b128"
+"$MET" train --data "$WORK/prep/human_e32_h16_b128" "${base1[@]}" "${e32[@]}" --stop-at 38 --out "$WORK/runs/human_seg_b128_s1"
+mkdir -p "$WORK/runs/human_b128"
+target/release/examples/make_ensemble --out "$WORK/runs/human_b128/ensemble" \
+  "$WORK/runs/human_seg_wide/last" "$WORK/runs/human_seg_b128/last" "$WORK/runs/human_seg_b128_s1/last"
+cp "$WORK/runs/human_seg_wide/metrics.jsonl" "$WORK/runs/human_b128/metrics.jsonl"   # member 0's, for export.sh
+#
 # THE WIDER MEMBER ON HKS DATA (met at d952aee, -j 1, side by side, ~70-110 s an epoch), not
 # chosen: the wider recipe above on human_e32_h16_fd (val_adobe) and human_e32_h16, stopped at
 # 49 as shipped. As trained it beats its replica without the signature (val_adobe, mean of
@@ -714,12 +745,16 @@ cp "$WORK/runs/coseg_aliens_h16_all_s1/metrics.jsonl" results/coseg_aliens/metri
 # --headings): labels that do not depend on heading. On the old validation split, with the
 # epoch-78 model and --up auto: 94.25% against 94.21% with 1 heading and 94.24% with 8; on
 # val_adobe (above) 0.09 points lower than 1 heading.
-RUN=human_seg_hks PREP=human_e32_h16 CHECKPOINT=ensemble UP=auto HEADINGS=4 UP_SCORE=shares SMOOTH=8 \
+# (session 27 made the ensemble with models/human/0, the f16 export of human_seg_wide/last, as
+# member 0: its f32 weights were not at hand.)
+RUN=human_b128 PREP=human_e32_h16_b128 CHECKPOINT=ensemble UP=auto HEADINGS=4 UP_SCORE=shares SMOOTH=8 \
   PRESET="small (one member d_t 192, d_p 384)" results/export.sh human_seg human \
   "Human bodies (Maron et al. 2017): eight parts; the mean of three models, two with heat kernel signatures" \
   "head,hand,lower arm,upper arm,torso,upper leg,lower leg,foot" 49 "see results/run.sh (human_seg)" "$WORK"
-cp "$WORK/runs/human_seg_e32h16/metrics.jsonl" results/human_seg/metrics_member1.jsonl
-cp "$WORK/runs/human_seg_e32h16_s1/metrics.jsonl" results/human_seg/metrics_member2.jsonl
+cp "$WORK/runs/human_seg_b128/metrics.jsonl" results/human_seg/metrics_member1.jsonl
+cp "$WORK/runs/human_seg_b128_s1/metrics.jsonl" results/human_seg/metrics_member2.jsonl
+"$MET" eval --model "$WORK/runs/human_b128/ensemble" --data "$WORK/prep/human_e32_h16_b128" --up auto --headings 4 \
+  --up-score shares --smooth 8 --turn any > results/human_seg/eval_any.json
 #
 # A SECOND CHAIRS MEMBER AND A THIRD VASES MEMBER (session 26, met at ee4f414, C1 and V3 at -j 1
 # side by side, C1p at -j 2 alone), not chosen: each holds out the shipped run's validation
