@@ -60,13 +60,23 @@ fn prep(set: &str, dir: &Path) -> PathBuf {
         .expect("a built-in set")
         .0;
     let info = met::builtin::find(name).unwrap().info().unwrap();
-    let (e, h, l) = (
+    let (e, h, b, l) = (
         info.prep.eigenvectors.to_string(),
         info.prep.hks.to_string(),
+        info.prep.hks_basis.to_string(),
         info.prep.lambda.to_string(),
     );
     let (src, out_s) = (src.to_str().unwrap(), out.to_str().unwrap());
-    let flags = ["--eigenvectors", &e, "--hks", &h, "--lambda", &l];
+    let flags = [
+        "--eigenvectors",
+        &e,
+        "--hks",
+        &h,
+        "--hks-basis",
+        &b,
+        "--lambda",
+        &l,
+    ];
     ok(&[&["prep", src, "-o", out_s][..], &flags].concat());
     out
 }
@@ -175,7 +185,7 @@ fn builtins_reproduce_the_committed_per_mesh_scores() {
 
 /// The human model labels meshes of its training distribution (two fixture training meshes)
 /// at 90% or more, as its validation accuracy (91-92%) says; the SHREC test meshes, other people
-/// in other poses, are its weakness (86.5% on the test split; 89-94% on the three fixtures).
+/// in other poses, are its weakness (87.1% on the test split).
 #[test]
 fn human_builtin_labels_its_training_fixture_meshes() {
     let tmp = tempfile::tempdir().unwrap();

@@ -96,6 +96,14 @@ impl PrepSettings {
         Ok(())
     }
 
+    /// The eigenpairs the signature sums over (`hks_basis`, or E where it is 0).
+    pub fn signature_basis(&self) -> usize {
+        match self.hks_basis {
+            0 => self.eigenvectors,
+            b => b,
+        }
+    }
+
     pub fn features(&self) -> FeatureSettings {
         FeatureSettings {
             eigenvectors: self.eigenvectors,
