@@ -151,7 +151,7 @@ pub fn evaluate(args: &EvalArgs) -> Result<EvalReport> {
     );
     if info.prep.hks > 0 && given != want {
         return Err(crate::Error::input(
-            &data.manifest_path(),
+            data.manifest_path(),
             format!(
                 "data was prepared with a signature over {given} eigenpairs but the model with \
                  {want} (prepare the data again with `met prep --hks-basis {want}`)"
