@@ -44,6 +44,7 @@ fn main() {
             eigenvectors: 16,
             lambda: 8.0,
             hks: 0,
+            hks_basis: 0,
             jobs,
             force: true,
         };
