@@ -178,7 +178,7 @@ fn check_compatible(a: &ModelInfo, b: &ModelInfo) -> std::result::Result<(), Str
         hks_basis: 0,
         ..i.prep
     };
-    if a.prep.hks > 0 && b.prep.hks > 0 && a.prep.hks_basis != b.prep.hks_basis {
+    if a.prep.hks > 0 && b.prep.hks > 0 && a.prep.signature_basis() != b.prep.signature_basis() {
         return Err("another --hks-basis (config.json `prep`)".into());
     }
     if but_hks(a) != but_hks(b) {
@@ -423,10 +423,18 @@ mod tests {
         prep_model_dir(&d, finer, 0.2);
         let both = load_written(&[a.clone(), d.clone()], &tmp.path().join("ens3"));
         assert_eq!(both.info.prep, finer);
-        let e = write(&[b, d], &tmp.path().join("ens4"))
+        let e = write(&[b.clone(), d], &tmp.path().join("ens4"))
             .unwrap_err()
             .to_string();
         assert!(e.contains("another --hks-basis"), "{e}");
+        // A basis of E written out is the default basis: the same signature.
+        let spelled = PrepSettings {
+            hks_basis: prep.eigenvectors,
+            ..with_hks
+        };
+        let f = tmp.path().join("f");
+        prep_model_dir(&f, spelled, 0.3);
+        write(&[b, f], &tmp.path().join("ens5")).unwrap();
     }
 
     fn load_written(inputs: &[PathBuf], out: &Path) -> LoadedModel {

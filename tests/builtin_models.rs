@@ -638,6 +638,24 @@ fn same_labels(a: &serde_json::Value, b: &serde_json::Value) -> (usize, usize) {
 }
 
 #[test]
+fn eval_refuses_data_of_another_signature_basis() {
+    // The aliens built-in's signature sums over its 16 eigenpairs; bundles do not record the
+    // basis, so only the manifest can tell data summed over 32 from it.
+    let tmp = tempfile::tempdir().unwrap();
+    let src = root().join("fixtures/meshcnn/coseg_aliens");
+    let out = tmp.path().join("aliens_b32");
+    let (src, out) = (src.to_str().unwrap(), out.to_str().unwrap());
+    ok(&["prep", src, "-o", out, "--hks", "16", "--hks-basis", "32"]);
+    let err = fails_in_one_line(
+        &[
+            "eval", "--data", out, "--model", "aliens", "--split", "test",
+        ],
+        "signature over 32 eigenpairs but the model with 16",
+    );
+    assert!(err.contains("manifest.json"), "{err}");
+}
+
+#[test]
 fn unknown_model_name_lists_the_builtins() {
     let tmp = tempfile::tempdir().unwrap();
     let mesh = root().join("fixtures/meshcnn/coseg_chairs/test/0014.obj");

@@ -14,6 +14,8 @@ pub mod laplacian;
 pub mod standardise;
 pub mod ward;
 
+use std::borrow::Cow;
+
 use crate::mesh::Mesh;
 
 /// Settings of the feature stage.
@@ -30,6 +32,16 @@ pub struct FeatureSettings {
     /// eigenvector columns carry (0: the E eigenvectors).
     #[serde(default)]
     pub hks_basis: usize,
+}
+
+impl FeatureSettings {
+    /// The eigenpairs the signature sums over: `hks_basis`, or E where it is 0.
+    pub fn signature_basis(&self) -> usize {
+        match self.hks_basis {
+            0 => self.eigenvectors,
+            b => b,
+        }
+    }
 }
 
 impl Default for FeatureSettings {
@@ -102,10 +114,11 @@ pub fn compute(mesh: &Mesh, settings: &FeatureSettings) -> crate::Result<Feature
 
     let e = settings.eigenvectors;
     let lap = laplacian::Laplacian::new(&graph);
-    // One solve for both: the eigenvector columns are the first E of the signature's basis.
-    let basis = match settings.hks_basis {
-        b if b > 0 && settings.hks > 0 => b,
-        _ => e,
+    // One solve for both: the eigenvector columns are the first E of the signature's basis
+    // (which needs no pairs beyond E when there is no signature).
+    let basis = match settings.hks {
+        0 => e,
+        _ => settings.signature_basis(),
     };
     let solved = eigen::smallest_nontrivial(&lap, e.max(basis))?;
     let spectrum = leading(&solved, mesh.faces.len(), e);
@@ -141,18 +154,18 @@ pub fn compute(mesh: &Mesh, settings: &FeatureSettings) -> crate::Result<Feature
         area,
         cluster,
         num_clusters,
-        eigenvalues: spectrum.values,
+        eigenvalues: spectrum.values.clone(),
         num_components: graph.num_components,
     })
 }
 
-/// The first `k` eigenpairs of `s` (all of them when it holds no more): vectors [F, k].
-fn leading(s: &eigen::Spectrum, faces: usize, k: usize) -> eigen::Spectrum {
+/// The first `k` eigenpairs of `s` (all of them, borrowed, when it holds no more): vectors [F, k].
+fn leading(s: &eigen::Spectrum, faces: usize, k: usize) -> Cow<'_, eigen::Spectrum> {
     let width = s.vectors.len().checked_div(faces).unwrap_or(0);
     if k >= width {
-        return s.clone();
+        return Cow::Borrowed(s);
     }
-    eigen::Spectrum {
+    Cow::Owned(eigen::Spectrum {
         values: s.values.iter().copied().take(k).collect(),
         vectors: s
             .vectors
@@ -161,7 +174,7 @@ fn leading(s: &eigen::Spectrum, faces: usize, k: usize) -> eigen::Spectrum {
             .copied()
             .collect(),
         solver: s.solver,
-    }
+    })
 }
 
 /// The rows t_i (width 12 + E) as f32, each followed by its H signature entries. Ward has

@@ -98,10 +98,7 @@ impl PrepSettings {
 
     /// The eigenpairs the signature sums over (`hks_basis`, or E where it is 0).
     pub fn signature_basis(&self) -> usize {
-        match self.hks_basis {
-            0 => self.eigenvectors,
-            b => b,
-        }
+        self.features().signature_basis()
     }
 
     pub fn features(&self) -> FeatureSettings {
