@@ -5,7 +5,8 @@
 #   results/export.sh SET NAME "DESCRIPTION" CLASSES|- EPOCHS "TRAIN COMMAND" [WORK]
 # UP=auto (or z) scores the test split with that `--up` and makes it the model's default;
 # HEADINGS=K, UP_SCORE=shares, SMOOTH=K and SMOOTH_CREASE=S the same for `--headings`,
-# `--up-score`, `--smooth` and `--smooth-crease`; PRESET=TEXT the card's preset (default small).
+# `--up-score`, `--smooth` and `--smooth-crease`; PRESET=TEXT the card's preset (default small);
+# STORAGE=q8 stores the weights in 8 bits (Q8_0) instead of f16, checked against f32 the same way.
 set -euo pipefail
 set_name=$1 name=$2 description=$3 classes=$4 epochs=$5 command=$6 work=${7:-work}
 MET=${MET:-target/release/met}
@@ -31,4 +32,4 @@ class_args=()
 target/release/examples/export_builtin --run "$model" --name "$name" --data-set "$set_name" \
   --description "$description" "${class_args[@]}" --eval "results/$set_name/eval.json" \
   --eval-turned "results/$set_name/eval_turned.json" --epochs "$epochs" --preset "${PRESET:-small}" \
-  --command "$command" --data "$data" --out "models/$name" "${usage_args[@]}"
+  --command "$command" --data "$data" --out "models/$name" "${usage_args[@]}" --storage "${STORAGE:-f16}"

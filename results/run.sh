@@ -741,6 +741,19 @@ cp "$WORK/runs/coseg_aliens_h16_all_s1/metrics.jsonl" results/coseg_aliens/metri
 #   models/aliens/ then holds 0/ and 1/ (config.json and model.safetensors of each Q8_0 export),
 #   ensemble.json, and card.json with the new test figures, preset "small (two seeds)" and
 #   q8_label_agreement (session 25 wrote it with a few lines of Python from those files).
+# THE SIGNATURE OVER 128 EIGENPAIRS ON ALIENS (session 28, met at 43cad31, -j 1, beside up to
+# three runs, ~25-54 s an epoch), not chosen: E's and E1's recipes on data prepared with --hks 16
+# --hks-basis 128, on the same T129/V40; the pair's last/ smoothed 98.20% against 98.52% for E + E1
+# (the rule, fixed first: 0.3 points above it); alone 97.80% and 97.82% against 97.79% and 97.87%.
+# results/coseg_aliens/v40_validation.txt (session 28).
+#   "$MET" prep "$DATA/coseg_aliens" -o "$WORK/prep/coseg_aliens_b128" --hks 16 --hks-basis 128
+#   bigger_val "$WORK/prep/coseg_aliens_b128" "$WORK/runs/coseg_aliens" "$WORK/prep/coseg_aliens_b128_v40"
+#   "$MET" train --data "$WORK/prep/coseg_aliens_b128_v40" --out "$WORK/runs/coseg_aliens_b128_v40" "${base[@]}" "${v40[@]}"
+#   "$MET" train --data "$WORK/prep/coseg_aliens_b128_v40" --out "$WORK/runs/coseg_aliens_b128_v40_s1" "${base1[@]}" "${v40[@]}"
+#   target/release/examples/make_ensemble --out "$WORK/runs/aliens_b128_v40_pair" \
+#     "$WORK/runs/coseg_aliens_b128_v40/last" "$WORK/runs/coseg_aliens_b128_v40_s1/last"
+#   "$MET" eval --data "$WORK/prep/coseg_aliens_b128_v40" --split val --model "$WORK/runs/aliens_b128_v40_pair" \
+#     --smooth 64 --smooth-crease 0.1
 # The human model labels each mesh as the mean over 4 headings (HEADINGS=4, its default
 # --headings): labels that do not depend on heading. On the old validation split, with the
 # epoch-78 model and --up auto: 94.25% against 94.21% with 1 heading and 94.24% with 8; on
