@@ -139,6 +139,23 @@ impl ModelInfo {
         }
         Ok(())
     }
+
+    /// Refuse data prepared with another signature basis than the model's. Bundles do not
+    /// record the basis (their columns have the same shape whatever it is); only the manifest
+    /// at `manifest`, whose settings are `settings`, says it.
+    pub fn check_signature_basis(&self, settings: &PrepSettings, manifest: &Path) -> Result<()> {
+        let (given, want) = (settings.signature_basis(), self.prep.signature_basis());
+        if self.prep.hks > 0 && given != want {
+            return Err(Error::input(
+                manifest,
+                format!(
+                    "data was prepared with a signature over {given} eigenpairs but the model \
+                     with {want} (prepare the data again with `met prep --hks-basis {want}`)"
+                ),
+            ));
+        }
+        Ok(())
+    }
 }
 
 /// A model loaded for inference: plain tensors, no `Var`s, so forward passes record no graph.
@@ -747,6 +764,30 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.starts_with("m.json: data set has 2 classes"), "{e}");
+    }
+
+    #[test]
+    fn data_of_another_signature_basis_is_refused() {
+        let mut i = info();
+        i.prep.hks = 4;
+        let m = Path::new("m.json");
+        let spelled = PrepSettings {
+            hks_basis: i.prep.eigenvectors,
+            ..i.prep
+        };
+        i.check_signature_basis(&spelled, m).unwrap();
+        let finer = PrepSettings {
+            hks_basis: 64,
+            ..i.prep
+        };
+        let e = i.check_signature_basis(&finer, m).unwrap_err().to_string();
+        assert!(
+            e.starts_with("m.json: data was prepared with a signature over 64"),
+            "{e}"
+        );
+        // Without a signature the basis means nothing.
+        i.prep.hks = 0;
+        i.check_signature_basis(&finer, m).unwrap();
     }
 
     #[test]

@@ -144,20 +144,7 @@ pub fn evaluate(args: &EvalArgs) -> Result<EvalReport> {
     let info = &loaded.info;
     let data = PreparedData::open(&args.data)?;
     info.check_classes(&data.manifest.classes, &data.manifest_path())?;
-    // Bundles do not record the signature's basis; only the manifest says it.
-    let (given, want) = (
-        data.manifest.settings.signature_basis(),
-        info.prep.signature_basis(),
-    );
-    if info.prep.hks > 0 && given != want {
-        return Err(crate::Error::input(
-            data.manifest_path(),
-            format!(
-                "data was prepared with a signature over {given} eigenpairs but the model with \
-                 {want} (prepare the data again with `met prep --hks-basis {want}`)"
-            ),
-        ));
-    }
+    info.check_signature_basis(&data.manifest.settings, &data.manifest_path())?;
     let mut samples = data.load_split(&args.split)?;
     for s in &samples {
         info.check_fits(&s.bundle, &s.path)?;

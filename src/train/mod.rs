@@ -724,6 +724,7 @@ fn model_info(
         )
     };
     info.check_classes(&data.manifest.classes, &data.manifest_path())?;
+    info.check_signature_basis(&data.manifest.settings, &data.manifest_path())?;
     for s in samples {
         info.check_fits(&s.bundle, &s.path)?;
     }
