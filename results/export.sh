@@ -28,8 +28,10 @@ usage_args=()
 "$MET" eval --data "$data" --model "$model" "${usage_args[@]}" --turn > "results/$set_name/eval_turned.json" 2> "results/$set_name/eval_turned.txt"
 cp "$run/metrics.jsonl" "results/$set_name/metrics.jsonl"
 class_args=()
+storage_args=()
+[ -n "${STORAGE:-}" ] && storage_args=(--storage "$STORAGE")
 [ "$classes" != "-" ] && class_args=(--classes "$classes")
 target/release/examples/export_builtin --run "$model" --name "$name" --data-set "$set_name" \
   --description "$description" "${class_args[@]}" --eval "results/$set_name/eval.json" \
   --eval-turned "results/$set_name/eval_turned.json" --epochs "$epochs" --preset "${PRESET:-small}" \
-  --command "$command" --data "$data" --out "models/$name" "${usage_args[@]}" --storage "${STORAGE:-f16}"
+  --command "$command" --data "$data" --out "models/$name" "${usage_args[@]}" "${storage_args[@]}"
