@@ -346,13 +346,26 @@ fn eval_up_auto_undoes_turn_axes() {
 /// axis) with `--up auto`, which also tries the surface's principal axes, gives the human model
 /// back its unturned score on its two fixture training bodies (within a point), where the six
 /// axes alone (`--up axes`) lose more than a point; auto names a direction, not an axis.
+/// One heading (not the model's four): the up choice is what is tested, and four headings made
+/// this the slowest test of the suite (112 s). Measured at 05f126e (release): plain 95.73, axes 93.53,
+/// auto 95.30 with one heading; 95.78, 93.76, 95.71 with four.
 #[test]
 fn eval_up_auto_undoes_turn_any_with_principal_axes() {
     let tmp = tempfile::tempdir().unwrap();
     let data = prep("human_seg", tmp.path());
     let d = data.to_str().unwrap();
     let eval = |extra: &[&str]| -> serde_json::Value {
-        let mut args = vec!["eval", "--model", "human", "--split", "train", "--data", d];
+        let mut args = vec![
+            "eval",
+            "--model",
+            "human",
+            "--split",
+            "train",
+            "--data",
+            d,
+            "--headings",
+            "1",
+        ];
         args.extend_from_slice(extra);
         serde_json::from_str(&ok(&args)).unwrap()
     };

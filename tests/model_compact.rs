@@ -60,9 +60,12 @@ fn compact_equals_dense_on_every_set_small_preset() {
     }
 }
 
+/// The paper preset on two sets of different class counts (chairs 3, human 8): its widths
+/// and 8 heads are what this adds to the small-preset test above, which covers the mesh
+/// structure of every set (the four sets here took 71 s of the suite's time, the most of any test).
 #[test]
-fn compact_equals_dense_on_every_set_paper_preset() {
-    for (i, name) in EVERY_SET.iter().enumerate() {
+fn compact_equals_dense_paper_preset() {
+    for (i, name) in [CHAIRS, HUMAN].iter().enumerate() {
         let mesh = reference_bundle(name, 3);
         let cfg = config("paper", &[&mesh], 2);
         let (varmap, model) = seeded_model(&cfg, 20 + i as u64);
