@@ -1,6 +1,6 @@
-//! `--smooth` time per mesh on one thread, on the prepared fixture meshes of the two built-in
-//! models that smooth by default: human (8 steps, area weights) and aliens (64 steps, crease
-//! 0.1), 8 and 4 classes. Run: `cargo bench --bench smooth`.
+//! `--smooth` and `--cut` time per mesh on one thread, on prepared fixture meshes: human's
+//! 8 steps (area weights), aliens' 64 steps (crease 0.1), and the minimum cut (src/graphcut.rs)
+//! at W 4 on a vase (4 classes) and a body (8 classes). Run: `cargo bench --bench smooth`.
 //!
 //! Measured here (release, 2 cores shared with two training runs): median (min) 0.40 (0.37) ms
 //! for human's 8 steps, 2.66 (2.31) ms for aliens' 64 steps, per 1500-face mesh; `met predict`
@@ -19,6 +19,7 @@ fn main() {
             Smoothing {
                 steps: 8,
                 crease: None,
+                cut: None,
             },
         ),
         (
@@ -27,6 +28,25 @@ fn main() {
             Smoothing {
                 steps: 64,
                 crease: Some(0.1),
+                cut: None,
+            },
+        ),
+        (
+            "coseg_vases/test/0022.obj",
+            4,
+            Smoothing {
+                steps: 0,
+                crease: Some(0.3),
+                cut: Some(4.0),
+            },
+        ),
+        (
+            "human_seg/test/shrec__2.obj",
+            8,
+            Smoothing {
+                steps: 8,
+                crease: None,
+                cut: Some(4.0),
             },
         ),
     ];
@@ -58,10 +78,11 @@ fn main() {
         }
         ms.sort_by(f64::total_cmp);
         println!(
-            "{file} ({} faces, {classes} classes, {} steps, crease {:?}): median {:.2} ms, min {:.2} ms",
+            "{file} ({} faces, {classes} classes, {} steps, crease {:?}, cut {:?}): median {:.2} ms, min {:.2} ms",
             b.num_faces(),
             how.steps,
             how.crease,
+            how.cut,
             ms[ms.len() / 2],
             ms[0]
         );

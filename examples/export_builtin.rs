@@ -56,6 +56,9 @@ struct Args {
     /// The `--smooth-crease` the model is used with by default, as its eval ran.
     #[arg(long)]
     smooth_crease: Option<f64>,
+    /// The `--cut` the model is used with by default, as its eval ran.
+    #[arg(long)]
+    cut: Option<f64>,
     /// How the weights are stored: f16, or 8 bits (Q8_0) where the shape allows.
     #[arg(long, value_enum, default_value_t = met::builtin::Storage::F16)]
     storage: met::builtin::Storage,
@@ -93,6 +96,7 @@ fn main() -> anyhow::Result<()> {
         up_score: a.up_score,
         smooth: a.smooth,
         smooth_crease: a.smooth_crease,
+        cut: a.cut,
     };
     let classes = a
         .classes

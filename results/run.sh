@@ -704,6 +704,26 @@ cp "$WORK/runs/human_seg_wide/metrics.jsonl" "$WORK/runs/human_b128/metrics.json
 # metrics.jsonl, and the built-in models (f16, checked against f32 on the test split).
 cargo build --release --example export_builtin
 results/export.sh coseg_chairs chairs "COSEG chairs (large set): back, seat, legs" back,seat,legs 80 "see results/run.sh (coseg_chairs)" "$WORK"
+# LABELS FROM A MINIMUM CUT (session 29, met --cut, src/graphcut.rs): the grid of rule G1 on each
+# built-in's validation meshes (results/cut_validation.txt); vases adopted --smooth-crease 0.3 --cut 4
+# (96.89% -> 97.29%), so its export below scores the test split with them (97.02% -> 97.55%). Session
+# 29 scored models/vases itself (its f32 ensemble of session 21 was gone) and wrote the card's
+# test figures and the two flags by hand; the weights did not change.
+#   cut_grid() { # model data split flags...: the shipped flags, then --cut W over crease S
+#     local model=$1 data=$2 split=$3; shift 3
+#     "$MET" eval --model "$model" --data "$data" --split "$split" "$@"
+#     for c in "" 0.3 0.1; do for w in 0.1 0.25 0.5 1 2 4; do
+#       "$MET" eval --model "$model" --data "$data" --split "$split" "$@" ${c:+--smooth-crease $c} --cut $w
+#     done; done; }
+#   cut_grid chairs "$WORK/prep/coseg_chairs_fv" val
+#   cut_grid vases "$WORK/prep/coseg_vases_l4_fv" val
+#   cut_grid "$WORK/runs/human_b128_fd_trio" "$WORK/prep/human_e32_h16_b128_fd" val_adobe \
+#     --up auto --headings 4 --up-score shares --smooth 8
+#   (aliens: the crease set {0.1, 0.3, 0.03} in place of the shipped 0.1, with --smooth 64:)
+#   for c in 0.1 0.3 0.03; do for w in 0.1 0.25 0.5 1 2 4; do
+#     "$MET" eval --model "$WORK/runs/aliens_b128_v40_pair" --data "$WORK/prep/coseg_aliens_b128_v40" \
+#       --split val --smooth 64 --smooth-crease $c --cut $w; done; done
+SMOOTH_CREASE=0.3 CUT=4 \
 RUN=coseg_vases_l4_pair PREP=coseg_vases_l4 CHECKPOINT=ensemble PRESET="small (two seeds)" results/export.sh coseg_vases vases \
   "COSEG vases (large set): four parts, top to bottom; the mean of two models" - 150 "see results/run.sh (coseg_vases)" "$WORK"
 cp "$WORK/runs/coseg_vases_l4_s1/metrics.jsonl" results/coseg_vases/metrics_member1.jsonl

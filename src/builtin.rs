@@ -79,6 +79,9 @@ pub struct Card {
     /// The `--smooth-crease` likewise (absent: none).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub smooth_crease: Option<f64>,
+    /// The `--cut` likewise (absent: none).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cut: Option<f64>,
 }
 
 /// How `met predict` and `met eval` use a model when the flags leave it open.
@@ -115,7 +118,8 @@ pub fn default_usage(arg: &str) -> Usage {
     };
     let smooth = crate::smooth::Smoothing {
         steps: card.as_ref().and_then(|c| c.smooth).unwrap_or(0),
-        crease: card.and_then(|c| c.smooth_crease),
+        crease: card.as_ref().and_then(|c| c.smooth_crease),
+        cut: card.and_then(|c| c.cut),
     };
     Usage {
         up,
@@ -288,6 +292,9 @@ fn usage_line(c: &Card) -> String {
     }
     if let Some(s) = c.smooth_crease {
         flags.push(format!("--smooth-crease {s}"));
+    }
+    if let Some(w) = c.cut {
+        flags.push(format!("--cut {w}"));
     }
     if flags.is_empty() {
         String::new()

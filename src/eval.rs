@@ -77,6 +77,13 @@ pub struct EvalArgs {
     /// stop at creases. [default: the built-in model's, else none: weights by area only]
     #[arg(long, value_name = "S")]
     pub smooth_crease: Option<f64>,
+    /// Read the labels off as the minimum of a Potts energy over the mesh (after --smooth):
+    /// a face's cost of a class is -ln of its probability times its area, a boundary's W times
+    /// its length (times the --smooth-crease factor), so parts end where the cut is short and
+    /// folded; 0: none. [default: the built-in model's, else none: each face's most probable
+    /// class]
+    #[arg(long, value_name = "W", allow_negative_numbers = true)]
+    pub cut: Option<f64>,
     /// Also draw the confusion matrix (rows: truth, columns: predicted) as a PNG (or .svg).
     #[arg(long, value_name = "FILE")]
     pub confusion_png: Option<PathBuf>,
@@ -136,7 +143,9 @@ pub fn evaluate(args: &EvalArgs) -> Result<EvalReport> {
     }
     let usage = crate::builtin::default_usage(&args.model);
     let views = usage.views.with_flags(args.headings, args.sign_flips)?;
-    let smooth = usage.smooth.with_flags(args.smooth, args.smooth_crease)?;
+    let smooth = usage
+        .smooth
+        .with_flags(args.smooth, args.smooth_crease, args.cut)?;
     let device = args.device.device()?;
     let workers = Workers::new(args.jobs, &device)?;
     let loaded = crate::builtin::load_model(&args.model, &device)?;
@@ -468,7 +477,7 @@ fn smoothed_logits(
     chunk: &[&Bundle],
     how: &Smoothing,
 ) -> Result<candle_core::Tensor> {
-    if how.steps == 0 {
+    if !crate::smooth::is_active(how) {
         return Ok(logits);
     }
     let mut probs = candle_nn::ops::softmax_last_dim(&logits)?.to_vec3::<f32>()?;

@@ -22,6 +22,7 @@ pub mod ensemble;
 pub mod error;
 pub mod eval;
 pub mod features;
+pub mod graphcut;
 pub mod inspect;
 pub mod limits;
 pub mod mesh;

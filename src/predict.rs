@@ -69,6 +69,13 @@ pub struct PredictArgs {
     /// stop at creases. [default: the built-in model's, else none: weights by area only]
     #[arg(long, value_name = "S")]
     pub smooth_crease: Option<f64>,
+    /// Read the labels off as the minimum of a Potts energy over the mesh (after --smooth):
+    /// a face's cost of a class is -ln of its probability times its area, a boundary's W times
+    /// its length (times the --smooth-crease factor), so parts end where the cut is short and
+    /// folded; 0: none. [default: the built-in model's, else none: each face's most probable
+    /// class]
+    #[arg(long, value_name = "W", allow_negative_numbers = true)]
+    pub cut: Option<f64>,
     /// One mesh: where to write labels.json (one 0-based label per input face, the class
     /// names and colours). Several meshes or a folder: the output folder.
     #[arg(short = 'o', long)]
@@ -94,7 +101,9 @@ pub struct PredictArgs {
     /// beside labels.json as <stem>.txt / <stem>.seg.
     #[arg(long, value_enum)]
     pub format: Option<TextFormat>,
-    /// Add per-face class probabilities to labels.json.
+    /// Add per-face class probabilities to labels.json (after --smooth; with --cut, a face
+    /// whose cut label is not its most probable class has those two probabilities swapped, so
+    /// that the largest is always its label's).
     #[arg(long)]
     pub probabilities: bool,
     /// Attention implementation [default: the one the model was trained with].
@@ -165,7 +174,9 @@ impl Predictor {
         let device = args.device.device()?;
         let usage = crate::builtin::default_usage(&args.model);
         let views = usage.views.with_flags(args.headings, args.sign_flips)?;
-        let smooth = usage.smooth.with_flags(args.smooth, args.smooth_crease)?;
+        let smooth = usage
+            .smooth
+            .with_flags(args.smooth, args.smooth_crease, args.cut)?;
         let loaded = crate::builtin::load_model(&args.model, &device)?;
         let up_score = args.up_score.unwrap_or(usage.up_score);
         let class_area = loaded.info.up_shares(up_score)?.map(<[f64]>::to_vec);

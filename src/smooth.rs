@@ -13,6 +13,9 @@ use crate::error::{Error, Result};
 /// The most `--smooth` steps accepted (each one pass over the faces).
 pub const MAX_STEPS: usize = 1024;
 
+/// The largest `--cut` weight accepted (far past the point where every face takes one label).
+pub const MAX_CUT: f64 = 1e6;
+
 /// How the probabilities are smoothed; the default does nothing.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Smoothing {
@@ -20,6 +23,9 @@ pub struct Smoothing {
     pub steps: usize,
     /// The crease scale S (`None`: neighbours weigh by area only).
     pub crease: Option<f64>,
+    /// `--cut W`: labels from the Potts energy of [`crate::graphcut`] with boundary weight W,
+    /// after the steps (`None`: each face's most probable class).
+    pub cut: Option<f64>,
 }
 
 impl Smoothing {
@@ -36,15 +42,30 @@ impl Smoothing {
                 "--smooth-crease {s} must be a positive number"
             )));
         }
+        if let Some(w) = self.cut.filter(|w| !(*w > 0.0 && *w <= MAX_CUT)) {
+            return Err(Error::invalid(format!(
+                "--cut {w} must be a number in (0, {MAX_CUT}] (0: none)"
+            )));
+        }
         Ok(())
     }
 
-    /// `--smooth K` and `--smooth-crease S` of the command line over the model's defaults,
-    /// [`Smoothing::check`]ed.
-    pub fn with_flags(self, steps: Option<usize>, crease: Option<f64>) -> Result<Self> {
+    /// `--smooth K`, `--smooth-crease S` and `--cut W` of the command line over the model's
+    /// defaults, [`Smoothing::check`]ed; `--cut 0` turns a default cut off.
+    pub fn with_flags(
+        self,
+        steps: Option<usize>,
+        crease: Option<f64>,
+        cut: Option<f64>,
+    ) -> Result<Self> {
         let how = Self {
             steps: steps.unwrap_or(self.steps),
             crease: crease.or(self.crease),
+            cut: match cut {
+                Some(0.0) => None,
+                Some(w) => Some(w),
+                None => self.cut,
+            },
         };
         how.check()?;
         Ok(how)
@@ -61,6 +82,30 @@ pub fn smooth_each(probs: &mut [Vec<Vec<f32>>], bundles: &[&Bundle], how: &Smoot
 /// Smooth `probs` ([rows >= faces][classes], the rows of `bundle`) in place; padding rows are
 /// left as they are.
 pub fn smooth(probs: &mut [Vec<f32>], bundle: &Bundle, how: &Smoothing) {
+    diffuse(probs, bundle, how);
+    if let Some(weight) = how.cut {
+        let labels = crate::graphcut::cut_labels(probs, bundle, weight, how.crease);
+        impose(probs, &labels);
+    }
+}
+
+/// Whether [`smooth`] changes anything.
+pub fn is_active(how: &Smoothing) -> bool {
+    how.steps > 0 || how.cut.is_some()
+}
+
+/// Make `labels` each row's most probable class by swapping its probability with the
+/// row's largest: the row keeps its values (and its sum), and every reader of the
+/// probabilities (labels, confidence, the up choice) sees the cut's labels.
+fn impose(probs: &mut [Vec<f32>], labels: &[u32]) {
+    for (row, &l) in probs.iter_mut().zip(labels) {
+        let top = (0..row.len()).fold(0, |b, c| if row[c] > row[b] { c } else { b });
+        row.swap(top, l as usize);
+    }
+}
+
+/// The `how.steps` averaging steps.
+fn diffuse(probs: &mut [Vec<f32>], bundle: &Bundle, how: &Smoothing) {
     if how.steps == 0 {
         return;
     }
@@ -157,7 +202,11 @@ mod tests {
     }
 
     fn steps(steps: usize, crease: Option<f64>) -> Smoothing {
-        Smoothing { steps, crease }
+        Smoothing {
+            steps,
+            crease,
+            cut: None,
+        }
     }
 
     #[test]
@@ -216,5 +265,25 @@ mod tests {
             assert!(steps(1, Some(s)).check().is_err(), "{s}");
         }
         assert!(steps(8, Some(0.1)).check().is_ok());
+        for w in [-1.0, f64::NAN, f64::INFINITY, MAX_CUT * 2.0] {
+            let how = Smoothing::default().with_flags(None, None, Some(w));
+            assert!(how.is_err(), "{w}");
+        }
+        let default_cut = Smoothing {
+            cut: Some(4.0),
+            ..Smoothing::default()
+        };
+        assert_eq!(
+            default_cut.with_flags(None, None, Some(0.0)).unwrap().cut,
+            None
+        );
+        assert_eq!(
+            default_cut.with_flags(None, None, None).unwrap().cut,
+            Some(4.0)
+        );
+        assert_eq!(
+            default_cut.with_flags(None, None, Some(1.0)).unwrap().cut,
+            Some(1.0)
+        );
     }
 }

@@ -607,6 +607,38 @@ fn up_auto_finds_the_up_axis_of_a_vase_and_an_alien() {
     }
 }
 
+/// The vases model reads its labels off a minimum cut by default (`--smooth-crease 0.3 --cut
+/// 4`, chosen on validation): `--cut 0` turns it off and changes the fixture meshes' scores
+/// (measured: 99.18 / 100 / 85.52 with it, 98.34 / 98.96 / 85.06 without); `met models` lists
+/// the default; a bad weight is refused in one line, by eval and by predict.
+#[test]
+fn vases_cut_default_can_be_turned_off_and_bad_weights_are_refused() {
+    let tmp = tempfile::tempdir().unwrap();
+    let data = prep("coseg_vases", tmp.path());
+    let d = data.to_str().unwrap();
+    let scores = |extra: &[&str]| -> Vec<(String, f64)> {
+        let mut args = vec!["eval", "--model", "vases", "--data", d];
+        args.extend_from_slice(extra);
+        per_mesh(&serde_json::from_str(&ok(&args)).unwrap())
+    };
+    let (cut, uncut) = (scores(&[]), scores(&["--cut", "0"]));
+    assert_eq!(cut.len(), 3, "{cut:?}");
+    let mean = |s: &[(String, f64)]| s.iter().map(|m| m.1).sum::<f64>() / s.len() as f64;
+    assert!(mean(&cut) > mean(&uncut), "cut {cut:?}, none {uncut:?}");
+    assert!(ok(&["models"]).contains("--smooth-crease 0.3 --cut 4"));
+    for w in ["-1", "inf", "1e9"] {
+        let args = ["eval", "--model", "vases", "--data", d, "--cut", w];
+        fails_in_one_line(&args, "--cut");
+    }
+    let mesh = root().join("fixtures/meshcnn/coseg_vases/test/0014.obj");
+    let out = tmp.path().join("labels.json");
+    let (mesh, out) = (mesh.to_str().unwrap(), out.to_str().unwrap());
+    let args = [
+        "predict", mesh, "-o", out, "--model", "vases", "--cut", "nan",
+    ];
+    fails_in_one_line(&args, "--cut NaN");
+}
+
 /// A body tilted 45 degrees (about z, so up is (-0.707, 0.707, 0) in the file) is stood up by
 /// `met predict --up auto` along its principal axis: labels.json names that direction (within
 /// 10 degrees) and the labels are the upright file's (95% of faces).

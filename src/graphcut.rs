@@ -1,0 +1,420 @@
+//! `--cut W`: each face's label read off as the minimum of a Potts energy over the dual graph
+//! instead of face by face, so that part boundaries are short and lie where cutting is cheap
+//! (along creases, with `--smooth-crease`):
+//!
+//!   E(l) = sum_i a_i (-ln p_i(l_i)) + W sum_{i~j, l_i != l_j} e_ij c_ij
+//!
+//! a_i: face area over the mesh's mean face area; e_ij: the length of the edge faces i and j
+//! share over the mesh's mean shared-edge length; c_ij: the crease factor of [`crate::smooth`]
+//! (1 without `--smooth-crease`). Minimised by alpha-expansion (Boykov, Veksler and Zabih 2001),
+//! each move an s-t minimum cut ([`MaxFlow`]); the result is within a factor 2 of the optimum
+//! for a Potts term and never worse than the face-by-face labels it starts from.
+
+use crate::bundle::Bundle;
+
+/// The most expansion sweeps over the classes (each sweep that lowers the energy is followed by
+/// another; in practice 2-4 reach a sweep that changes nothing).
+const MAX_SWEEPS: usize = 8;
+
+/// Labels of the real faces of `bundle` minimising the energy above; probs: [rows >= faces][C].
+pub fn cut_labels(
+    probs: &[Vec<f32>],
+    bundle: &Bundle,
+    weight: f64,
+    crease: Option<f64>,
+) -> Vec<u32> {
+    let f = bundle.num_faces().min(probs.len());
+    let classes = probs.first().map_or(0, Vec::len);
+    let mut labels: Vec<u32> = probs[..f].iter().map(|p| argmax(p)).collect();
+    if f == 0 || classes < 2 {
+        return labels;
+    }
+    let unary = unary_costs(&probs[..f], &bundle.area[..f]);
+    let pairs = pair_weights(bundle, f, weight, crease);
+    let mut energy = total_energy(&unary, &pairs, &labels, classes);
+    for _ in 0..MAX_SWEEPS {
+        let mut improved = false;
+        for alpha in 0..classes as u32 {
+            let moved = expand(&unary, &pairs, &labels, alpha, classes);
+            let e = total_energy(&unary, &pairs, &moved, classes);
+            // A relative margin: f64 flow sums may round a tie either way.
+            if e < energy - 1e-9 * energy.abs().max(1.0) {
+                (labels, energy, improved) = (moved, e, true);
+            }
+        }
+        if !improved {
+            break;
+        }
+    }
+    labels
+}
+
+/// unary: [faces * C] a_i (-ln p_i(c)), a_i the face's area over the mean area.
+fn unary_costs(probs: &[Vec<f32>], area: &[f32]) -> Vec<f64> {
+    let mean = area.iter().map(|&a| a as f64).sum::<f64>() / area.len() as f64;
+    let scale = |a: f32| if mean > 0.0 { a as f64 / mean } else { 1.0 };
+    probs
+        .iter()
+        .zip(area)
+        .flat_map(|(p, &a)| {
+            let s = scale(a);
+            p.iter().map(move |&q| -s * (q as f64).max(1e-12).ln())
+        })
+        .collect()
+}
+
+/// (i, j, w) for every dual-graph edge once (i < j), w = weight * e_ij * c_ij.
+fn pair_weights(
+    bundle: &Bundle,
+    f: usize,
+    weight: f64,
+    crease: Option<f64>,
+) -> Vec<(usize, usize, f64)> {
+    let d = bundle.feature_dim();
+    let normal = |i: usize| &bundle.features[i * d + 9..i * d + 12];
+    let mut pairs: Vec<(usize, usize, f64)> = Vec::new();
+    for i in 0..f {
+        for &j in &bundle.neighbors[i * bundle.k..(i + 1) * bundle.k] {
+            let Some(j) = usize::try_from(j).ok().filter(|&j| j > i && j < f) else {
+                continue;
+            };
+            let fold = crease.map_or(1.0, |s| {
+                let cos: f32 = normal(i).iter().zip(normal(j)).map(|(a, b)| a * b).sum();
+                (-(1.0 - cos as f64) / s).exp()
+            });
+            pairs.push((i, j, shared_edge_length(bundle, i, j) * fold));
+        }
+    }
+    let lengths: Vec<f64> = pairs.iter().map(|p| p.2).filter(|&w| w > 0.0).collect();
+    let mean = lengths.iter().sum::<f64>() / lengths.len().max(1) as f64;
+    for p in &mut pairs {
+        p.2 = if mean > 0.0 && p.2.is_finite() {
+            weight * p.2 / mean
+        } else {
+            0.0
+        };
+    }
+    pairs
+}
+
+/// The length of the edge faces i and j share (0 if the face table gives them none).
+fn shared_edge_length(bundle: &Bundle, i: usize, j: usize) -> f64 {
+    let corners = |t: usize| &bundle.faces[3 * t..3 * t + 3];
+    let shared: Vec<i64> = corners(i)
+        .iter()
+        .copied()
+        .filter(|v| corners(j).contains(v))
+        .collect();
+    let point = |v: i64| -> Option<[f64; 3]> {
+        let v = usize::try_from(v).ok()?;
+        let p = bundle.vertices.get(3 * v..3 * v + 3)?;
+        Some([p[0] as f64, p[1] as f64, p[2] as f64])
+    };
+    match shared[..] {
+        [a, b] => match (point(a), point(b)) {
+            (Some(p), Some(q)) => p
+                .iter()
+                .zip(&q)
+                .map(|(x, y)| (x - y) * (x - y))
+                .sum::<f64>()
+                .sqrt(),
+            _ => 0.0,
+        },
+        _ => 0.0,
+    }
+}
+
+fn total_energy(
+    unary: &[f64],
+    pairs: &[(usize, usize, f64)],
+    labels: &[u32],
+    classes: usize,
+) -> f64 {
+    let data: f64 = labels
+        .iter()
+        .enumerate()
+        .map(|(i, &l)| unary[i * classes + l as usize])
+        .sum();
+    let smooth: f64 = pairs
+        .iter()
+        .filter(|p| labels[p.0] != labels[p.1])
+        .map(|p| p.2)
+        .sum();
+    data + smooth
+}
+
+/// One alpha-expansion move: every face keeps its label or takes `alpha`, whichever the
+/// minimum s-t cut says (source side: keep, sink side: alpha). Graph of Kolmogorov and Zabih
+/// (2004) for V(0,0) = A, V(0,1) = B, V(1,0) = C, V(1,1) = D (0: keep, 1: alpha).
+fn expand(
+    unary: &[f64],
+    pairs: &[(usize, usize, f64)],
+    labels: &[u32],
+    alpha: u32,
+    classes: usize,
+) -> Vec<u32> {
+    let f = labels.len();
+    let (source, sink) = (f, f + 1);
+    // Cost of x_i = 1 less cost of x_i = 0, gathered before the terminal edges are set.
+    let mut lean: Vec<f64> = (0..f)
+        .map(|i| unary[i * classes + alpha as usize] - unary[i * classes + labels[i] as usize])
+        .collect();
+    let mut flow = MaxFlow::new(f + 2);
+    for &(i, j, w) in pairs {
+        let potts = |a: u32, b: u32| if a == b { 0.0 } else { w };
+        let (li, lj) = (labels[i], labels[j]);
+        let (a, b, c, d) = (potts(li, lj), potts(li, alpha), potts(alpha, lj), 0.0);
+        // A + (C - A) x_i + (D - C) x_j + (B + C - A - D) (1 - x_i) x_j
+        lean[i] += c - a;
+        lean[j] += d - c;
+        flow.add_edge(i, j, b + c - a - d);
+    }
+    for (i, &k) in lean.iter().enumerate() {
+        if k > 0.0 {
+            flow.add_edge(source, i, k); // cut (paid) when i takes alpha
+        } else if k < 0.0 {
+            flow.add_edge(i, sink, -k); // paid when i keeps its label
+        }
+    }
+    let keep = flow.source_side(source, sink);
+    (0..f)
+        .map(|i| if keep[i] { labels[i] } else { alpha })
+        .collect()
+}
+
+fn argmax(p: &[f32]) -> u32 {
+    p.iter()
+        .enumerate()
+        .fold(
+            (0, f32::NEG_INFINITY),
+            |acc, (i, &v)| if v > acc.1 { (i, v) } else { acc },
+        )
+        .0 as u32
+}
+
+/// Dinic's maximum flow on f64 capacities. Written by hand: the flow crate in reach
+/// (pathfinding's Edmonds-Karp) takes integer capacities only and searches one augmenting
+/// path per breadth-first pass; this graph has a few thousand nodes, cut 10-40 times a mesh.
+struct MaxFlow {
+    /// Per node: indices into `edges` of its outgoing arcs (each edge's reverse follows it).
+    out: Vec<Vec<usize>>,
+    /// (head, residual capacity)
+    edges: Vec<(usize, f64)>,
+}
+
+impl MaxFlow {
+    fn new(nodes: usize) -> Self {
+        Self {
+            out: vec![Vec::new(); nodes],
+            edges: Vec::new(),
+        }
+    }
+
+    fn add_edge(&mut self, from: usize, to: usize, capacity: f64) {
+        if capacity.is_nan() || capacity <= 0.0 {
+            return;
+        }
+        self.out[from].push(self.edges.len());
+        self.edges.push((to, capacity));
+        self.out[to].push(self.edges.len());
+        self.edges.push((from, 0.0));
+    }
+
+    /// Saturate the network, then: per node, whether it is on the source side of a minimum cut.
+    fn source_side(&mut self, source: usize, sink: usize) -> Vec<bool> {
+        let n = self.out.len();
+        loop {
+            let level = self.levels(source);
+            if level[sink] == usize::MAX {
+                return level.iter().map(|&l| l != usize::MAX).collect();
+            }
+            let mut next = vec![0usize; n];
+            while self.push(source, sink, f64::INFINITY, &level, &mut next) > 0.0 {}
+        }
+    }
+
+    /// Breadth-first distances from `source` over arcs with residual capacity (MAX: unreached).
+    fn levels(&self, source: usize) -> Vec<usize> {
+        let mut level = vec![usize::MAX; self.out.len()];
+        let mut queue = std::collections::VecDeque::from([source]);
+        level[source] = 0;
+        while let Some(u) = queue.pop_front() {
+            for &e in &self.out[u] {
+                let (v, cap) = self.edges[e];
+                if cap > 1e-12 && level[v] == usize::MAX {
+                    level[v] = level[u] + 1;
+                    queue.push_back(v);
+                }
+            }
+        }
+        level
+    }
+
+    /// One augmenting path along the level graph (iterative, so a long path cannot overflow
+    /// the stack); returns the flow it carried (0: none left in this phase).
+    fn push(
+        &mut self,
+        source: usize,
+        sink: usize,
+        limit: f64,
+        level: &[usize],
+        next: &mut [usize],
+    ) -> f64 {
+        let mut path: Vec<usize> = Vec::new(); // edge indices from source
+        let mut u = source;
+        loop {
+            if u == sink {
+                let carried = path.iter().fold(limit, |m, &e| m.min(self.edges[e].1));
+                for &e in &path {
+                    self.edges[e].1 -= carried;
+                    self.edges[e ^ 1].1 += carried;
+                }
+                return carried;
+            }
+            let mut advanced = false;
+            while next[u] < self.out[u].len() {
+                let e = self.out[u][next[u]];
+                let (v, cap) = self.edges[e];
+                if cap > 1e-12 && level[v] == level[u] + 1 {
+                    path.push(e);
+                    u = v;
+                    advanced = true;
+                    break;
+                }
+                next[u] += 1;
+            }
+            if !advanced {
+                // A dead end: retreat one arc and skip it from now on.
+                let Some(e) = path.pop() else { return 0.0 };
+                u = self.edges[e ^ 1].0;
+                next[u] += 1;
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every cut of a small graph by brute force: the minimum cut value.
+    fn brute_min_cut(n: usize, edges: &[(usize, usize, f64)], s: usize, t: usize) -> f64 {
+        let mut best = f64::INFINITY;
+        for mask in 0u32..(1 << n) {
+            let side = |v: usize| mask >> v & 1 == 1; // true: source side
+            if !side(s) || side(t) {
+                continue;
+            }
+            let cut: f64 = edges
+                .iter()
+                .filter(|e| side(e.0) && !side(e.1))
+                .map(|e| e.2)
+                .sum();
+            best = best.min(cut);
+        }
+        best
+    }
+
+    #[test]
+    fn max_flow_finds_the_minimum_cut_of_random_graphs() {
+        let mut state = 12345u64;
+        let mut rand = || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (state >> 33) as f64 / (1u64 << 31) as f64
+        };
+        for _ in 0..50 {
+            let n = 7;
+            let mut edges = Vec::new();
+            for u in 0..n {
+                for v in 0..n {
+                    if u != v && rand() < 0.4 {
+                        edges.push((u, v, (rand() * 10.0).floor() + 1.0));
+                    }
+                }
+            }
+            let mut flow = MaxFlow::new(n);
+            for &(u, v, c) in &edges {
+                flow.add_edge(u, v, c);
+            }
+            let side = flow.source_side(0, n - 1);
+            assert!(side[0] && !side[n - 1]);
+            let cut: f64 = edges
+                .iter()
+                .filter(|e| side[e.0] && !side[e.1])
+                .map(|e| e.2)
+                .sum();
+            let best = brute_min_cut(n, &edges, 0, n - 1);
+            assert!(
+                (cut - best).abs() < 1e-9,
+                "cut {cut}, minimum {best}, edges {edges:?}"
+            );
+        }
+    }
+
+    /// A strip of four faces in a row (0-1-2-3) with unit areas and unit shared edges.
+    fn strip() -> Bundle {
+        let mut b = crate::bundle::tests::strip_bundle();
+        let (n, k) = (4usize, 3usize);
+        b.n = n;
+        b.k = k;
+        b.meta.num_faces = n;
+        b.meta.eigenvectors = 0;
+        b.features = vec![0.0; n * 12];
+        for i in 0..n {
+            b.features[i * 12 + 11] = 1.0;
+        }
+        // A triangle strip over vertices 0..4 (y = 0) and 5..9 (y = 1): faces 0 and 1 share
+        // the edge 1-5, 1 and 2 the edge 1-6, 2 and 3 the edge 2-6.
+        b.vertices = (0..10)
+            .flat_map(|v| [(v % 5) as f32, (v / 5) as f32, 0.0])
+            .collect();
+        b.faces = vec![0, 1, 5, 1, 6, 5, 1, 2, 6, 2, 7, 6];
+        b.neighbors = vec![-1; n * k];
+        for i in 0..n {
+            let mut s = 0;
+            for j in [i.wrapping_sub(1), i + 1] {
+                if j < n {
+                    b.neighbors[i * k + s] = j as i64;
+                    s += 1;
+                }
+            }
+        }
+        b.area = vec![1.0; n];
+        b
+    }
+
+    fn rows(r: [[f32; 2]; 4]) -> Vec<Vec<f32>> {
+        r.iter().map(|row| row.to_vec()).collect()
+    }
+
+    #[test]
+    fn a_weak_lone_face_joins_its_neighbours_and_a_sure_one_stays() {
+        let b = strip();
+        let weak = rows([[0.9, 0.1], [0.45, 0.55], [0.9, 0.1], [0.9, 0.1]]);
+        assert_eq!(cut_labels(&weak, &b, 0.0, None), vec![0, 1, 0, 0]);
+        assert_eq!(cut_labels(&weak, &b, 1.0, None), vec![0, 0, 0, 0]);
+        let sure = rows([[0.9, 0.1], [0.001, 0.999], [0.9, 0.1], [0.9, 0.1]]);
+        assert_eq!(cut_labels(&sure, &b, 1.0, None), vec![0, 1, 0, 0]);
+    }
+
+    #[test]
+    fn the_result_minimises_the_energy_over_every_labelling() {
+        let b = strip();
+        let p = rows([[0.6, 0.4], [0.3, 0.7], [0.55, 0.45], [0.2, 0.8]]);
+        let classes = 2;
+        let unary = unary_costs(&p, &b.area[..4]);
+        for w in [0.1, 0.3, 0.5, 1.0, 3.0] {
+            let pairs = pair_weights(&b, 4, w, None);
+            assert_eq!(pairs.len(), 3, "{pairs:?}");
+            let got = total_energy(&unary, &pairs, &cut_labels(&p, &b, w, None), classes);
+            let best = (0u32..16)
+                .map(|m| (0..4).map(|i| m >> i & 1).collect::<Vec<u32>>())
+                .map(|l| total_energy(&unary, &pairs, &l, classes))
+                .fold(f64::INFINITY, f64::min);
+            // Two classes: an expansion move is an exact binary minimisation.
+            assert!((got - best).abs() < 1e-9, "w {w}: {got} against {best}");
+        }
+    }
+}
