@@ -399,6 +399,31 @@ mod tests {
         assert_eq!(cut_labels(&sure, &b, 1.0, None), vec![0, 1, 0, 0]);
     }
 
+    /// On a prepared mesh every dual-graph pair shares an edge of the bundle's face table (so
+    /// the boundary term measures real lengths), and the cut labels every real face.
+    #[test]
+    fn every_neighbour_pair_of_a_prepared_mesh_shares_an_edge() {
+        let file = "coseg_vases/test/0022.obj";
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("fixtures/meshcnn")
+            .join(file);
+        let input = crate::mesh::load(&path).unwrap();
+        let settings = crate::prep::PrepSettings::default();
+        let prepared =
+            crate::prep::prepare_mesh(input, None, &settings, &path, file, "test").unwrap();
+        let b = &prepared.bundle;
+        let pairs = pair_weights(b, b.num_faces(), 1.0, None);
+        assert!(pairs.len() >= b.num_faces(), "{} pairs", pairs.len());
+        assert!(
+            pairs.iter().all(|p| p.2 > 0.0),
+            "a pair without a shared edge"
+        );
+        let probs: Vec<Vec<f32>> = (0..b.n)
+            .map(|i| vec![0.3 + 0.4 * (i % 2) as f32, 0.7 - 0.4 * (i % 2) as f32])
+            .collect();
+        assert_eq!(cut_labels(&probs, b, 1.0, None).len(), b.num_faces());
+    }
+
     #[test]
     fn the_result_minimises_the_energy_over_every_labelling() {
         let b = strip();
