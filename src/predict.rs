@@ -66,7 +66,8 @@ pub struct PredictArgs {
     #[arg(long, value_name = "K")]
     pub smooth: Option<usize>,
     /// With --smooth: a neighbour across a fold weighs exp(-(1 - cos angle) / S), so labels
-    /// stop at creases. [default: the built-in model's, else none: weights by area only]
+    /// stop at creases; with --cut, a boundary along a fold costs that much less. [default:
+    /// the built-in model's, else none: weights by area only]
     #[arg(long, value_name = "S")]
     pub smooth_crease: Option<f64>,
     /// Read the labels off as the minimum of a Potts energy over the mesh (after --smooth):

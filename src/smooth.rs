@@ -4,6 +4,8 @@
 //! neighbours' (weighted by their area); with `--smooth-crease S` a neighbour across a fold
 //! weighs less, exp(-(1 - n_i . n_j) / S), so labels spread along a part and stop at the creases
 //! between parts. The step counts of the built-in models were chosen on validation (README).
+//! With `--cut W` the labels are then read off a minimum cut ([`crate::graphcut`]), which
+//! uses the same crease factor.
 //!
 //! Written by hand: a few lines of neighbour averaging that no mesh crate offers on this graph.
 
@@ -99,8 +101,13 @@ pub fn is_active(how: &Smoothing) -> bool {
 /// probabilities (labels, confidence, the up choice) sees the cut's labels.
 fn impose(probs: &mut [Vec<f32>], labels: &[u32]) {
     for (row, &l) in probs.iter_mut().zip(labels) {
+        let l = l as usize;
         let top = (0..row.len()).fold(0, |b, c| if row[c] > row[b] { c } else { b });
-        row.swap(top, l as usize);
+        row.swap(top, l);
+        // Readers take the first of equal largest values: a tie before `l` would win.
+        if row[..l].iter().any(|&p| p >= row[l]) {
+            row[l] = row[l].next_up();
+        }
     }
 }
 
@@ -255,6 +262,15 @@ mod tests {
         // is face 2, is pulled either way: the weights of a face sum to 1).
         assert!(flat[2][1] > 0.1, "{:?}", flat[2]);
         assert!(creased[2][1] < 0.01, "{:?}", creased[2]);
+    }
+
+    #[test]
+    fn imposed_labels_are_each_rows_largest_even_from_a_tie() {
+        let mut p = vec![vec![0.5, 0.5], vec![0.2, 0.8], vec![0.7, 0.3]];
+        impose(&mut p, &[1, 0, 0]);
+        assert!(p[0][1] > p[0][0], "{:?}", p[0]);
+        assert_eq!(p[1], vec![0.8, 0.2]);
+        assert_eq!(p[2], vec![0.7, 0.3]);
     }
 
     #[test]
