@@ -99,6 +99,16 @@ fn met_models_lists_the_four() {
     assert_eq!(cards[0]["smooth"], 64);
     assert_eq!(cards[0]["smooth_crease"], 0.1);
     assert!(cards[1]["smooth"].is_null() && cards[3]["smooth"].is_null());
+    // The minimum cut, chosen on validation (session 29): vases and human; not aliens, chairs.
+    assert_eq!(
+        (&cards[3]["cut"], &cards[3]["smooth_crease"]),
+        (&4.0.into(), &0.3.into())
+    );
+    assert_eq!(
+        (&human["cut"], &human["smooth_crease"]),
+        (&0.25.into(), &0.3.into())
+    );
+    assert!(cards[0]["cut"].is_null() && cards[1]["cut"].is_null());
     // The prep each model's data needs: vases lambda 4, the others DESIGN.md's 8.
     assert_eq!(cards[3]["prep"]["lambda"], 4.0);
     assert_eq!(cards[1]["prep"]["lambda"], 8.0);
