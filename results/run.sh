@@ -723,6 +723,9 @@ results/export.sh coseg_chairs chairs "COSEG chairs (large set): back, seat, leg
 #   for c in 0.1 0.3 0.03; do for w in 0.1 0.25 0.5 1 2 4; do
 #     "$MET" eval --model "$WORK/runs/aliens_b128_v40_pair" --data "$WORK/prep/coseg_aliens_b128_v40" \
 #       --split val --smooth 64 --smooth-crease $c --cut $w; done; done
+#   Rule G2, aliens again on the shipped recipe's own V40 pair (session 25's E and E1, block "HEAT KERNEL
+#   SIGNATURES ON ALIENS" above; replicas resumed to epoch 150 in session 29): the same aliens loop with
+#   --model "$WORK/runs/aliens_v40_pair" (make_ensemble of the two last/): +0.22 at best, not adopted.
 SMOOTH_CREASE=0.3 CUT=4 \
 RUN=coseg_vases_l4_pair PREP=coseg_vases_l4 CHECKPOINT=ensemble PRESET="small (two seeds)" results/export.sh coseg_vases vases \
   "COSEG vases (large set): four parts, top to bottom; the mean of two models" - 150 "see results/run.sh (coseg_vases)" "$WORK"
