@@ -70,6 +70,12 @@ impl Bundle {
         self.meta.num_faces
     }
 
+    /// The unit normal of face `i`: columns 9..12 of its feature row.
+    pub fn normal(&self, i: usize) -> &[f32] {
+        let d = self.feature_dim();
+        &self.features[i * d + 9..i * d + 12]
+    }
+
     /// Whether any real face carries a label (a mesh without any adds nothing to a loss).
     pub fn has_labels(&self) -> bool {
         let f = self.num_faces().min(self.labels.len());

@@ -221,6 +221,17 @@ pub fn soft_cross_entropy(
     (per_face * weights)?.sum(1)? * (-temperature * temperature)
 }
 
+/// The index of the largest of `p`, one face's class probabilities (the first on a tie).
+pub fn argmax(p: &[f32]) -> u32 {
+    p.iter()
+        .enumerate()
+        .fold(
+            (0, f32::NEG_INFINITY),
+            |acc, (i, &v)| if v > acc.1 { (i, v) } else { acc },
+        )
+        .0 as u32
+}
+
 /// Per-face argmax of `logits` ([B, N, C]) as rows of u32, one row per mesh.
 pub fn argmax_rows(logits: &Tensor) -> candle_core::Result<Vec<Vec<u32>>> {
     logits

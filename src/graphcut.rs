@@ -25,7 +25,7 @@ pub fn cut_labels(
 ) -> Vec<u32> {
     let f = bundle.num_faces().min(probs.len());
     let classes = probs.first().map_or(0, Vec::len);
-    let mut labels: Vec<u32> = probs[..f].iter().map(|p| argmax(p)).collect();
+    let mut labels: Vec<u32> = probs[..f].iter().map(|p| crate::data::argmax(p)).collect();
     if f == 0 || classes < 2 {
         return labels;
     }
@@ -70,8 +70,7 @@ fn pair_weights(
     weight: f64,
     crease: Option<f64>,
 ) -> Vec<(usize, usize, f64)> {
-    let d = bundle.feature_dim();
-    let normal = |i: usize| &bundle.features[i * d + 9..i * d + 12];
+    let normal = |i: usize| bundle.normal(i);
     let mut pairs: Vec<(usize, usize, f64)> = Vec::new();
     for i in 0..f {
         for &j in &bundle.neighbors[i * bundle.k..(i + 1) * bundle.k] {
@@ -180,16 +179,6 @@ fn expand(
     (0..f)
         .map(|i| if keep[i] { labels[i] } else { alpha })
         .collect()
-}
-
-fn argmax(p: &[f32]) -> u32 {
-    p.iter()
-        .enumerate()
-        .fold(
-            (0, f32::NEG_INFINITY),
-            |acc, (i, &v)| if v > acc.1 { (i, v) } else { acc },
-        )
-        .0 as u32
 }
 
 /// Dinic's maximum flow on f64 capacities. Written by hand: the flow crate in reach
@@ -353,35 +342,15 @@ mod tests {
         }
     }
 
-    /// A strip of four faces in a row (0-1-2-3) with unit areas and unit shared edges.
+    /// The strip of [`crate::smooth`]'s tests (faces 0-1-2-3 in a row, unit areas) with a face
+    /// table: a triangle strip over vertices 0..4 (y = 0) and 5..9 (y = 1), so faces 0 and 1
+    /// share the edge 1-5, 1 and 2 the edge 1-6, 2 and 3 the edge 2-6.
     fn strip() -> Bundle {
-        let mut b = crate::bundle::tests::strip_bundle();
-        let (n, k) = (4usize, 3usize);
-        b.n = n;
-        b.k = k;
-        b.meta.num_faces = n;
-        b.meta.eigenvectors = 0;
-        b.features = vec![0.0; n * 12];
-        for i in 0..n {
-            b.features[i * 12 + 11] = 1.0;
-        }
-        // A triangle strip over vertices 0..4 (y = 0) and 5..9 (y = 1): faces 0 and 1 share
-        // the edge 1-5, 1 and 2 the edge 1-6, 2 and 3 the edge 2-6.
+        let mut b = crate::smooth::tests::strip();
         b.vertices = (0..10)
             .flat_map(|v| [(v % 5) as f32, (v / 5) as f32, 0.0])
             .collect();
         b.faces = vec![0, 1, 5, 1, 6, 5, 1, 2, 6, 2, 7, 6];
-        b.neighbors = vec![-1; n * k];
-        for i in 0..n {
-            let mut s = 0;
-            for j in [i.wrapping_sub(1), i + 1] {
-                if j < n {
-                    b.neighbors[i * k + s] = j as i64;
-                    s += 1;
-                }
-            }
-        }
-        b.area = vec![1.0; n];
         b
     }
 

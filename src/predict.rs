@@ -262,7 +262,8 @@ impl Predictor {
         let scores: Vec<f64> = probs
             .iter()
             .map(|p| {
-                let predicted: Vec<u32> = p[..f].iter().map(|row| argmax(row)).collect();
+                let predicted: Vec<u32> =
+                    p[..f].iter().map(|row| crate::data::argmax(row)).collect();
                 let confidence = crate::orient::confidence(&p[..f], area);
                 crate::orient::up_score(confidence, &predicted, area, self.class_area.as_deref())
             })
@@ -287,17 +288,6 @@ impl Predictor {
     }
 }
 
-/// The index of the largest of `p` (the first on a tie).
-fn argmax(p: &[f32]) -> u32 {
-    p.iter()
-        .enumerate()
-        .fold(
-            (0, f32::NEG_INFINITY),
-            |acc, (i, &v)| if v > acc.1 { (i, v) } else { acc },
-        )
-        .0 as u32
-}
-
 /// Labels of the input faces from the per-row probabilities ([N][C]) of a prepared mesh.
 fn input_labels(
     probs: &[Vec<f32>],
@@ -306,7 +296,7 @@ fn input_labels(
     with_probabilities: bool,
 ) -> Result<Labels> {
     let f = prepared.bundle.num_faces();
-    let best: Vec<u32> = probs[..f].iter().map(|p| argmax(p)).collect();
+    let best: Vec<u32> = probs[..f].iter().map(|p| crate::data::argmax(p)).collect();
     let n_in = prepared.input.faces.len();
     if prepared.input_to_face.len() != n_in {
         return Err(Error::input(

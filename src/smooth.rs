@@ -102,7 +102,7 @@ pub fn is_active(how: &Smoothing) -> bool {
 fn impose(probs: &mut [Vec<f32>], labels: &[u32]) {
     for (row, &l) in probs.iter_mut().zip(labels) {
         let l = l as usize;
-        let top = (0..row.len()).fold(0, |b, c| if row[c] > row[b] { c } else { b });
+        let top = crate::data::argmax(row) as usize;
         row.swap(top, l);
         // Readers take the first of equal largest values: a tie before `l` would win.
         if row[..l].iter().any(|&p| p >= row[l]) {
@@ -137,10 +137,9 @@ fn diffuse(probs: &mut [Vec<f32>], bundle: &Bundle, how: &Smoothing) {
 }
 
 /// Per real face: its real neighbours and their weights, summing to 1 (empty: no neighbour
-/// of positive weight). The normal of a face is columns 9..12 of its feature row.
+/// of positive weight).
 fn neighbour_weights(bundle: &Bundle, faces: usize, crease: Option<f64>) -> Vec<Vec<(usize, f32)>> {
-    let d = bundle.feature_dim();
-    let normal = |i: usize| &bundle.features[i * d + 9..i * d + 12];
+    let normal = |i: usize| bundle.normal(i);
     (0..faces)
         .map(|i| {
             let mut row: Vec<(usize, f32)> = bundle.neighbors[i * bundle.k..(i + 1) * bundle.k]
@@ -168,12 +167,12 @@ fn neighbour_weights(bundle: &Bundle, faces: usize, crease: Option<f64>) -> Vec<
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
     /// A strip of four faces in a row (0-1-2-3), equal areas; faces 0..2 flat, face 3 folded
     /// by 90 degrees; feature rows hold only the normals.
-    fn strip() -> Bundle {
+    pub(crate) fn strip() -> Bundle {
         let mut b = crate::bundle::tests::strip_bundle();
         let (n, k, d) = (4usize, 3usize, 12usize);
         b.n = n;

@@ -39,6 +39,13 @@ fn fails_in_one_line(args: &[&str], says: &str) -> String {
     err
 }
 
+/// `met eval --model MODEL --data DATA EXTRA...`: each mesh's (source, area accuracy).
+fn eval_per_mesh(model: &str, data: &str, extra: &[&str]) -> Vec<(String, f64)> {
+    let mut args = vec!["eval", "--model", model, "--data", data];
+    args.extend_from_slice(extra);
+    per_mesh(&serde_json::from_str(&ok(&args)).unwrap())
+}
+
 fn ok(args: &[&str]) -> String {
     let out = met(args);
     assert!(
@@ -453,11 +460,7 @@ fn eval_smooth_flags_change_the_labels() {
     let tmp = tempfile::tempdir().unwrap();
     let data = prep("coseg_aliens", tmp.path());
     let d = data.to_str().unwrap();
-    let scores = |extra: &[&str]| -> Vec<(String, f64)> {
-        let mut args = vec!["eval", "--model", "aliens", "--data", d];
-        args.extend_from_slice(extra);
-        per_mesh(&serde_json::from_str(&ok(&args)).unwrap())
-    };
+    let scores = |extra: &[&str]| eval_per_mesh("aliens", d, extra);
     let (smoothed, raw) = (scores(&[]), scores(&["--smooth", "0"]));
     assert_ne!(smoothed, raw);
     for (a, b) in smoothed.iter().zip(&raw) {
@@ -626,11 +629,7 @@ fn vases_cut_default_can_be_turned_off_and_bad_weights_are_refused() {
     let tmp = tempfile::tempdir().unwrap();
     let data = prep("coseg_vases", tmp.path());
     let d = data.to_str().unwrap();
-    let scores = |extra: &[&str]| -> Vec<(String, f64)> {
-        let mut args = vec!["eval", "--model", "vases", "--data", d];
-        args.extend_from_slice(extra);
-        per_mesh(&serde_json::from_str(&ok(&args)).unwrap())
-    };
+    let scores = |extra: &[&str]| eval_per_mesh("vases", d, extra);
     let (cut, uncut) = (scores(&[]), scores(&["--cut", "0"]));
     assert_eq!(cut.len(), 3, "{cut:?}");
     let mean = |s: &[(String, f64)]| s.iter().map(|m| m.1).sum::<f64>() / s.len() as f64;
