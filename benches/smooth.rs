@@ -20,6 +20,7 @@ fn main() {
                 steps: 8,
                 crease: None,
                 cut: None,
+                cut_convex: None,
             },
         ),
         (
@@ -29,6 +30,7 @@ fn main() {
                 steps: 64,
                 crease: Some(0.1),
                 cut: None,
+                cut_convex: None,
             },
         ),
         (
@@ -38,6 +40,7 @@ fn main() {
                 steps: 0,
                 crease: Some(0.3),
                 cut: Some(4.0),
+                cut_convex: None,
             },
         ),
         (
@@ -47,6 +50,7 @@ fn main() {
                 steps: 8,
                 crease: None,
                 cut: Some(4.0),
+                cut_convex: None,
             },
         ),
     ];

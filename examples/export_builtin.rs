@@ -59,6 +59,9 @@ struct Args {
     /// The `--cut` the model is used with by default, as its eval ran.
     #[arg(long)]
     cut: Option<f64>,
+    /// The `--cut-convex` the model is used with by default, as its eval ran.
+    #[arg(long)]
+    cut_convex: Option<f64>,
     /// How the weights are stored: f16, or 8 bits (Q8_0) where the shape allows.
     #[arg(long, value_enum, default_value_t = met::builtin::Storage::F16)]
     storage: met::builtin::Storage,
@@ -97,6 +100,7 @@ fn main() -> anyhow::Result<()> {
         smooth: a.smooth,
         smooth_crease: a.smooth_crease,
         cut: a.cut,
+        cut_convex: a.cut_convex,
     };
     let classes = a
         .classes

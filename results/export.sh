@@ -4,8 +4,8 @@
 # checked against f32 on the test split).
 #   results/export.sh SET NAME "DESCRIPTION" CLASSES|- EPOCHS "TRAIN COMMAND" [WORK]
 # UP=auto (or z) scores the test split with that `--up` and makes it the model's default;
-# HEADINGS=K, UP_SCORE=shares, SMOOTH=K, SMOOTH_CREASE=S and CUT=W the same for `--headings`,
-# `--up-score`, `--smooth`, `--smooth-crease` and `--cut`; PRESET=TEXT the card's preset (default small);
+# HEADINGS=K, UP_SCORE=shares, SMOOTH=K, SMOOTH_CREASE=S, CUT=W and CUT_CONVEX=F the same for `--headings`,
+# `--up-score`, `--smooth`, `--smooth-crease`, `--cut` and `--cut-convex`; PRESET=TEXT the card's preset (default small);
 # STORAGE=q8 stores the weights in 8 bits (Q8_0) instead of f16, checked against f32 the same way.
 set -euo pipefail
 set_name=$1 name=$2 description=$3 classes=$4 epochs=$5 command=$6 work=${7:-work}
@@ -25,6 +25,7 @@ usage_args=()
 [ -n "${SMOOTH:-}" ] && usage_args+=(--smooth "$SMOOTH")
 [ -n "${SMOOTH_CREASE:-}" ] && usage_args+=(--smooth-crease "$SMOOTH_CREASE")
 [ -n "${CUT:-}" ] && usage_args+=(--cut "$CUT")
+[ -n "${CUT_CONVEX:-}" ] && usage_args+=(--cut-convex "$CUT_CONVEX")
 "$MET" eval --data "$data" --model "$model" "${usage_args[@]}" > "results/$set_name/eval.json" 2> "results/$set_name/eval.txt"
 "$MET" eval --data "$data" --model "$model" "${usage_args[@]}" --turn > "results/$set_name/eval_turned.json" 2> "results/$set_name/eval_turned.txt"
 cp "$run/metrics.jsonl" "results/$set_name/metrics.jsonl"

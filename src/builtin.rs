@@ -82,6 +82,9 @@ pub struct Card {
     /// The `--cut` likewise (absent: none).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub cut: Option<f64>,
+    /// The `--cut-convex` likewise (absent: 1).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cut_convex: Option<f64>,
 }
 
 /// How `met predict` and `met eval` use a model when the flags leave it open.
@@ -119,7 +122,8 @@ pub fn default_usage(arg: &str) -> Usage {
     let smooth = crate::smooth::Smoothing {
         steps: card.as_ref().and_then(|c| c.smooth).unwrap_or(0),
         crease: card.as_ref().and_then(|c| c.smooth_crease),
-        cut: card.and_then(|c| c.cut),
+        cut: card.as_ref().and_then(|c| c.cut),
+        cut_convex: card.and_then(|c| c.cut_convex),
     };
     Usage {
         up,
@@ -295,6 +299,9 @@ fn usage_line(c: &Card) -> String {
     }
     if let Some(w) = c.cut {
         flags.push(format!("--cut {w}"));
+    }
+    if let Some(f) = c.cut_convex {
+        flags.push(format!("--cut-convex {f}"));
     }
     if flags.is_empty() {
         String::new()

@@ -76,6 +76,14 @@ impl Bundle {
         &self.features[i * d + 9..i * d + 12]
     }
 
+    /// The centroid of face `i` in the standardised frame: the mean of its three corners,
+    /// columns 0..9 of its feature row.
+    pub fn centroid(&self, i: usize) -> [f64; 3] {
+        let d = self.feature_dim();
+        let row = &self.features[i * d..i * d + 9];
+        std::array::from_fn(|a| (row[a] as f64 + row[3 + a] as f64 + row[6 + a] as f64) / 3.0)
+    }
+
     /// Whether any real face carries a label (a mesh without any adds nothing to a loss).
     pub fn has_labels(&self) -> bool {
         let f = self.num_faces().min(self.labels.len());

@@ -6,7 +6,8 @@
 //!
 //! a_i: face area over the mesh's mean face area; e_ij: the length of the edge faces i and j
 //! share over the mesh's mean shared-edge length; c_ij: the crease factor of [`crate::smooth`]
-//! (1 without `--smooth-crease`). Minimised by alpha-expansion (Boykov, Veksler and Zabih 2001),
+//! (1 without `--smooth-crease`; with `--cut-convex F` a convex fold's angle counts F times, so
+//! cutting along a convex fold costs more than along a concave one). Minimised by alpha-expansion (Boykov, Veksler and Zabih 2001),
 //! each move an s-t minimum cut ([`MaxFlow`]); the result is within a factor 2 of the optimum
 //! for a Potts term and never worse than the face-by-face labels it starts from.
 
@@ -16,13 +17,46 @@ use crate::bundle::Bundle;
 /// another; in practice 2-4 reach a sweep that changes nothing).
 const MAX_SWEEPS: usize = 8;
 
+/// How a fold between two faces lowers the cost of a boundary there.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Fold {
+    /// The crease scale S of `--smooth-crease` (`None`: folds cost as flat edges).
+    pub crease: Option<f64>,
+    /// What a convex fold's 1 - cos(angle) is multiplied by (1: as a concave one's).
+    pub convex: f64,
+}
+
+impl Fold {
+    /// c_ij of faces i and j: exp(-eta (1 - n_i . n_j) / S), eta `convex` where the fold is
+    /// convex ((c_i - c_j) . (n_i - n_j) > 0: the normals part as the faces do), else 1.
+    fn factor(&self, bundle: &Bundle, i: usize, j: usize) -> f64 {
+        let Some(s) = self.crease else {
+            return 1.0;
+        };
+        let (ni, nj) = (bundle.normal(i), bundle.normal(j));
+        let cos: f32 = ni.iter().zip(nj).map(|(a, b)| a * b).sum();
+        let eta = if self.convex != 1.0 && is_convex(bundle, i, j) {
+            self.convex
+        } else {
+            1.0
+        };
+        (-eta * (1.0 - cos as f64) / s).exp()
+    }
+}
+
+/// Whether the fold between faces i and j bulges out: their centroids part along the
+/// difference of their normals (outward normals, as prep computes them from the winding).
+fn is_convex(bundle: &Bundle, i: usize, j: usize) -> bool {
+    let (ci, cj) = (bundle.centroid(i), bundle.centroid(j));
+    let (ni, nj) = (bundle.normal(i), bundle.normal(j));
+    (0..3)
+        .map(|a| (ci[a] - cj[a]) * (ni[a] - nj[a]) as f64)
+        .sum::<f64>()
+        > 0.0
+}
+
 /// Labels of the real faces of `bundle` minimising the energy above; probs: [rows >= faces][C].
-pub fn cut_labels(
-    probs: &[Vec<f32>],
-    bundle: &Bundle,
-    weight: f64,
-    crease: Option<f64>,
-) -> Vec<u32> {
+pub fn cut_labels(probs: &[Vec<f32>], bundle: &Bundle, weight: f64, fold: Fold) -> Vec<u32> {
     let f = bundle.num_faces().min(probs.len());
     let classes = probs.first().map_or(0, Vec::len);
     let mut labels: Vec<u32> = probs[..f].iter().map(|p| crate::data::argmax(p)).collect();
@@ -30,7 +64,7 @@ pub fn cut_labels(
         return labels;
     }
     let unary = unary_costs(&probs[..f], &bundle.area[..f]);
-    let pairs = pair_weights(bundle, f, weight, crease);
+    let pairs = pair_weights(bundle, f, weight, fold);
     let mut energy = total_energy(&unary, &pairs, &labels, classes);
     for _ in 0..MAX_SWEEPS {
         let mut improved = false;
@@ -64,24 +98,15 @@ fn unary_costs(probs: &[Vec<f32>], area: &[f32]) -> Vec<f64> {
 }
 
 /// (i, j, w) for every dual-graph edge once (i < j), w = weight * e_ij * c_ij.
-fn pair_weights(
-    bundle: &Bundle,
-    f: usize,
-    weight: f64,
-    crease: Option<f64>,
-) -> Vec<(usize, usize, f64)> {
-    let normal = |i: usize| bundle.normal(i);
+fn pair_weights(bundle: &Bundle, f: usize, weight: f64, fold: Fold) -> Vec<(usize, usize, f64)> {
     let mut pairs: Vec<(usize, usize, f64)> = Vec::new();
     for i in 0..f {
         for &j in &bundle.neighbors[i * bundle.k..(i + 1) * bundle.k] {
             let Some(j) = usize::try_from(j).ok().filter(|&j| j > i && j < f) else {
                 continue;
             };
-            let fold = crease.map_or(1.0, |s| {
-                let cos: f32 = normal(i).iter().zip(normal(j)).map(|(a, b)| a * b).sum();
-                (-(1.0 - cos as f64) / s).exp()
-            });
-            pairs.push((i, j, shared_edge_length(bundle, i, j) * fold));
+            let c = fold.factor(bundle, i, j);
+            pairs.push((i, j, shared_edge_length(bundle, i, j) * c));
         }
     }
     let lengths: Vec<f64> = pairs.iter().map(|p| p.2).filter(|&w| w > 0.0).collect();
@@ -358,14 +383,125 @@ mod tests {
         r.iter().map(|row| row.to_vec()).collect()
     }
 
+    /// No crease factor: every boundary costs its length.
+    const FLAT: Fold = Fold {
+        crease: None,
+        convex: 1.0,
+    };
+
+    /// Two faces meeting at the edge x = 0, y in [0, 1]: face 0 flat at z = 0 (x <= 0), face 1
+    /// rising to z = `rise` at x = 1 (a valley for rise > 0, a ridge for rise < 0).
+    fn hinge(rise: f32) -> Bundle {
+        let mut b = crate::bundle::tests::strip_bundle();
+        let d = 12;
+        b.n = 2;
+        b.k = 3;
+        b.meta.num_faces = 2;
+        b.meta.eigenvectors = 0;
+        b.features = vec![0.0; 2 * d];
+        let corners = [
+            [[-1.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 1.0, 0.0]],
+            [[0.0, 0.0, 0.0], [1.0, 0.0, rise], [0.0, 1.0, 0.0]],
+        ];
+        let len = (1.0 + rise * rise).sqrt();
+        let normals = [[0.0, 0.0, 1.0], [-rise / len, 0.0, 1.0 / len]];
+        for i in 0..2 {
+            let row = &mut b.features[i * d..(i + 1) * d];
+            row[..9].copy_from_slice(corners[i].as_flattened());
+            row[9..12].copy_from_slice(&normals[i]);
+        }
+        b.neighbors = vec![1, -1, -1, 0, -1, -1];
+        b.area = vec![1.0; 2];
+        b
+    }
+
+    #[test]
+    fn a_ridge_is_convex_and_a_valley_is_not() {
+        assert!(is_convex(&hinge(-1.0), 0, 1) && is_convex(&hinge(-1.0), 1, 0));
+        assert!(!is_convex(&hinge(1.0), 0, 1) && !is_convex(&hinge(1.0), 1, 0));
+        let fold = |convex| Fold {
+            crease: Some(0.3),
+            convex,
+        };
+        // 90 degrees: 1 - cos = 1 - 1/sqrt(2).
+        let folded = (-(1.0 - 0.5f64.sqrt()) / 0.3).exp();
+        for (rise, convex, want) in [
+            (1.0, 1.0, folded),
+            (-1.0, 1.0, folded),
+            (1.0, 0.0, folded),
+            (-1.0, 0.0, 1.0),
+            (-1.0, 0.5, folded.sqrt()),
+        ] {
+            let got = fold(convex).factor(&hinge(rise), 0, 1);
+            assert!(
+                (got - want).abs() < 1e-6,
+                "rise {rise} convex {convex}: {got}"
+            );
+        }
+        assert_eq!(FLAT.factor(&hinge(1.0), 0, 1), 1.0);
+    }
+
+    /// Prep's normals point out of a cube wound counter-clockwise seen from outside, so every
+    /// fold across its edges reads as convex (and as concave with the winding reversed).
+    #[test]
+    fn every_fold_of_a_prepared_cube_is_convex() {
+        let corner = |i: u32| [0, 1, 2].map(|b| ((i >> b) & 1) as f64 - 0.5);
+        let quads = [
+            [0, 4, 6, 2],
+            [1, 3, 7, 5],
+            [0, 1, 5, 4],
+            [2, 6, 7, 3],
+            [0, 2, 3, 1],
+            [4, 5, 7, 6],
+        ];
+        for outward in [true, false] {
+            let faces = quads
+                .iter()
+                .map(|q| {
+                    if outward {
+                        q.to_vec()
+                    } else {
+                        q.iter().rev().copied().collect()
+                    }
+                })
+                .collect();
+            let cube = crate::mesh::InputMesh {
+                vertices: (0..8).map(corner).collect(),
+                faces,
+            };
+            let path = std::path::Path::new("cube.obj");
+            let settings = crate::prep::PrepSettings::default();
+            let prepared =
+                crate::prep::prepare_mesh(cube, None, &settings, path, "cube.obj", "test").unwrap();
+            let b = &prepared.bundle;
+            let mut folds = 0;
+            for i in 0..b.num_faces() {
+                for &j in &b.neighbors[i * b.k..(i + 1) * b.k] {
+                    let Ok(j) = usize::try_from(j) else { continue };
+                    let cos: f32 = b
+                        .normal(i)
+                        .iter()
+                        .zip(b.normal(j))
+                        .map(|(x, y)| x * y)
+                        .sum();
+                    if cos < 0.5 {
+                        assert_eq!(is_convex(b, i, j), outward, "faces {i}, {j}");
+                        folds += 1;
+                    }
+                }
+            }
+            assert_eq!(folds, 24, "12 faces, 2 folded neighbours each");
+        }
+    }
+
     #[test]
     fn a_weak_lone_face_joins_its_neighbours_and_a_sure_one_stays() {
         let b = strip();
         let weak = rows([[0.9, 0.1], [0.45, 0.55], [0.9, 0.1], [0.9, 0.1]]);
-        assert_eq!(cut_labels(&weak, &b, 0.0, None), vec![0, 1, 0, 0]);
-        assert_eq!(cut_labels(&weak, &b, 1.0, None), vec![0, 0, 0, 0]);
+        assert_eq!(cut_labels(&weak, &b, 0.0, FLAT), vec![0, 1, 0, 0]);
+        assert_eq!(cut_labels(&weak, &b, 1.0, FLAT), vec![0, 0, 0, 0]);
         let sure = rows([[0.9, 0.1], [0.001, 0.999], [0.9, 0.1], [0.9, 0.1]]);
-        assert_eq!(cut_labels(&sure, &b, 1.0, None), vec![0, 1, 0, 0]);
+        assert_eq!(cut_labels(&sure, &b, 1.0, FLAT), vec![0, 1, 0, 0]);
     }
 
     /// On a prepared mesh every dual-graph pair shares an edge of the bundle's face table (so
@@ -381,7 +517,7 @@ mod tests {
         let prepared =
             crate::prep::prepare_mesh(input, None, &settings, &path, file, "test").unwrap();
         let b = &prepared.bundle;
-        let pairs = pair_weights(b, b.num_faces(), 1.0, None);
+        let pairs = pair_weights(b, b.num_faces(), 1.0, FLAT);
         assert!(pairs.len() >= b.num_faces(), "{} pairs", pairs.len());
         assert!(
             pairs.iter().all(|p| p.2 > 0.0),
@@ -390,7 +526,7 @@ mod tests {
         let probs: Vec<Vec<f32>> = (0..b.n)
             .map(|i| vec![0.3 + 0.4 * (i % 2) as f32, 0.7 - 0.4 * (i % 2) as f32])
             .collect();
-        assert_eq!(cut_labels(&probs, b, 1.0, None).len(), b.num_faces());
+        assert_eq!(cut_labels(&probs, b, 1.0, FLAT).len(), b.num_faces());
     }
 
     #[test]
@@ -400,9 +536,9 @@ mod tests {
         let classes = 2;
         let unary = unary_costs(&p, &b.area[..4]);
         for w in [0.1, 0.3, 0.5, 1.0, 3.0] {
-            let pairs = pair_weights(&b, 4, w, None);
+            let pairs = pair_weights(&b, 4, w, FLAT);
             assert_eq!(pairs.len(), 3, "{pairs:?}");
-            let got = total_energy(&unary, &pairs, &cut_labels(&p, &b, w, None), classes);
+            let got = total_energy(&unary, &pairs, &cut_labels(&p, &b, w, FLAT), classes);
             let best = (0u32..16)
                 .map(|m| (0..4).map(|i| m >> i & 1).collect::<Vec<u32>>())
                 .map(|l| total_energy(&unary, &pairs, &l, classes))

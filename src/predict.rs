@@ -60,23 +60,8 @@ pub struct PredictArgs {
     /// model's (see `met models`), else 1]
     #[arg(long, value_name = "K")]
     pub sign_flips: Option<usize>,
-    /// Smooth the class probabilities over the mesh surface in K steps before reading off the
-    /// labels (each step moves a face's probabilities half-way to its neighbours' mean; 0:
-    /// none). [default: the built-in model's (see `met models`), else 0]
-    #[arg(long, value_name = "K")]
-    pub smooth: Option<usize>,
-    /// With --smooth: a neighbour across a fold weighs exp(-(1 - cos angle) / S), so labels
-    /// stop at creases; with --cut, a boundary along a fold costs that much less. [default:
-    /// the built-in model's, else none: weights by area only]
-    #[arg(long, value_name = "S")]
-    pub smooth_crease: Option<f64>,
-    /// Read the labels off as the minimum of a Potts energy over the mesh (after --smooth):
-    /// a face's cost of a class is -ln of its probability times its area, a boundary's W times
-    /// its length (times the --smooth-crease factor), so parts end where the cut is short and
-    /// folded; 0: none. [default: the built-in model's, else none: each face's most probable
-    /// class]
-    #[arg(long, value_name = "W", allow_negative_numbers = true)]
-    pub cut: Option<f64>,
+    #[command(flatten)]
+    pub smoothing: crate::smooth::SmoothArgs,
     /// One mesh: where to write labels.json (one 0-based label per input face, the class
     /// names and colours). Several meshes or a folder: the output folder.
     #[arg(short = 'o', long)]
@@ -175,9 +160,7 @@ impl Predictor {
         let device = args.device.device()?;
         let usage = crate::builtin::default_usage(&args.model);
         let views = usage.views.with_flags(args.headings, args.sign_flips)?;
-        let smooth = usage
-            .smooth
-            .with_flags(args.smooth, args.smooth_crease, args.cut)?;
+        let smooth = usage.smooth.with_flags(&args.smoothing)?;
         let loaded = crate::builtin::load_model(&args.model, &device)?;
         let up_score = args.up_score.unwrap_or(usage.up_score);
         let class_area = loaded.info.up_shares(up_score)?.map(<[f64]>::to_vec);

@@ -28,10 +28,41 @@ pub struct Smoothing {
     /// `--cut W`: labels from the Potts energy of [`crate::graphcut`] with boundary weight W,
     /// after the steps (`None`: each face's most probable class).
     pub cut: Option<f64>,
+    /// `--cut-convex F`: in the cut's crease factor a convex fold counts F times its angle, so
+    /// boundaries keep to concave folds, where parts meet (`None`: 1, every fold alike).
+    pub cut_convex: Option<f64>,
+}
+
+/// The smoothing flags of `met eval` and `met predict`; each left out takes the model's default.
+#[derive(Debug, Clone, Default, clap::Args)]
+pub struct SmoothArgs {
+    /// Smooth the class probabilities over the mesh surface in K steps before reading off the
+    /// labels (each step moves a face's probabilities half-way to its neighbours' mean; 0:
+    /// none). [default: the built-in model's (see `met models`), else 0]
+    #[arg(long, value_name = "K")]
+    pub smooth: Option<usize>,
+    /// With --smooth: a neighbour across a fold weighs exp(-(1 - cos angle) / S), so labels
+    /// stop at creases; with --cut, a boundary along a fold costs that much less; 0: none.
+    /// [default: the built-in model's, else none: weights by area only]
+    #[arg(long, value_name = "S", allow_negative_numbers = true)]
+    pub smooth_crease: Option<f64>,
+    /// Read the labels off as the minimum of a Potts energy over the mesh (after --smooth):
+    /// a face's cost of a class is -ln of its probability times its area, a boundary's W times
+    /// its length (times the --smooth-crease factor), so parts end where the cut is short and
+    /// folded; 0: none. [default: the built-in model's, else none: each face's most probable
+    /// class]
+    #[arg(long, value_name = "W", allow_negative_numbers = true)]
+    pub cut: Option<f64>,
+    /// With --cut and --smooth-crease: a convex fold counts F times its angle (0 to 1), so part
+    /// boundaries keep to concave folds, where parts meet. [default: the built-in model's, else
+    /// 1: convex and concave folds alike]
+    #[arg(long, value_name = "F", allow_negative_numbers = true)]
+    pub cut_convex: Option<f64>,
 }
 
 impl Smoothing {
-    /// Refuse a step count over [`MAX_STEPS`] or a crease scale that is not a positive number.
+    /// Refuse a step count over [`MAX_STEPS`], a crease scale that is not a positive number,
+    /// a cut weight outside (0, [`MAX_CUT`]] and a convex factor outside [0, 1].
     pub fn check(&self) -> Result<()> {
         if self.steps > MAX_STEPS {
             return Err(Error::invalid(format!(
@@ -41,7 +72,7 @@ impl Smoothing {
         }
         if let Some(s) = self.crease.filter(|s| !(s.is_finite() && *s > 0.0)) {
             return Err(Error::invalid(format!(
-                "--smooth-crease {s} must be a positive number"
+                "--smooth-crease {s} must be a positive number (0: none)"
             )));
         }
         if let Some(w) = self.cut.filter(|w| !(*w > 0.0 && *w <= MAX_CUT)) {
@@ -49,25 +80,30 @@ impl Smoothing {
                 "--cut {w} must be a number in (0, {MAX_CUT}] (0: none)"
             )));
         }
+        if let Some(f) = self.cut_convex.filter(|f| !(0.0..=1.0).contains(f)) {
+            return Err(Error::invalid(format!(
+                "--cut-convex {f} must be a number in [0, 1]"
+            )));
+        }
         Ok(())
     }
 
-    /// `--smooth K`, `--smooth-crease S` and `--cut W` of the command line over the model's
-    /// defaults, [`Smoothing::check`]ed; `--cut 0` turns a default cut off.
-    pub fn with_flags(
-        self,
-        steps: Option<usize>,
-        crease: Option<f64>,
-        cut: Option<f64>,
-    ) -> Result<Self> {
+    /// The flags of the command line over the model's defaults, [`Smoothing::check`]ed;
+    /// `--smooth-crease 0` and `--cut 0` turn a default crease and cut off.
+    pub fn with_flags(self, flags: &SmoothArgs) -> Result<Self> {
         let how = Self {
-            steps: steps.unwrap_or(self.steps),
-            crease: crease.or(self.crease),
-            cut: match cut {
+            steps: flags.smooth.unwrap_or(self.steps),
+            crease: match flags.smooth_crease {
+                Some(0.0) => None,
+                Some(s) => Some(s),
+                None => self.crease,
+            },
+            cut: match flags.cut {
                 Some(0.0) => None,
                 Some(w) => Some(w),
                 None => self.cut,
             },
+            cut_convex: flags.cut_convex.or(self.cut_convex),
         };
         how.check()?;
         Ok(how)
@@ -86,7 +122,11 @@ pub fn smooth_each(probs: &mut [Vec<Vec<f32>>], bundles: &[&Bundle], how: &Smoot
 pub fn smooth(probs: &mut [Vec<f32>], bundle: &Bundle, how: &Smoothing) {
     diffuse(probs, bundle, how);
     if let Some(weight) = how.cut {
-        let labels = crate::graphcut::cut_labels(probs, bundle, weight, how.crease);
+        let fold = crate::graphcut::Fold {
+            crease: how.crease,
+            convex: how.cut_convex.unwrap_or(1.0),
+        };
+        let labels = crate::graphcut::cut_labels(probs, bundle, weight, fold);
         impose(probs, &labels);
     }
 }
@@ -211,7 +251,7 @@ pub(crate) mod tests {
         Smoothing {
             steps,
             crease,
-            cut: None,
+            ..Smoothing::default()
         }
     }
 
@@ -272,6 +312,13 @@ pub(crate) mod tests {
         assert_eq!(p[2], vec![0.7, 0.3]);
     }
 
+    fn cut(w: Option<f64>) -> SmoothArgs {
+        SmoothArgs {
+            cut: w,
+            ..SmoothArgs::default()
+        }
+    }
+
     #[test]
     fn bad_settings_are_refused() {
         let too_many = steps(MAX_STEPS + 1, None);
@@ -281,24 +328,42 @@ pub(crate) mod tests {
         }
         assert!(steps(8, Some(0.1)).check().is_ok());
         for w in [-1.0, f64::NAN, f64::INFINITY, MAX_CUT * 2.0] {
-            let how = Smoothing::default().with_flags(None, None, Some(w));
+            let how = Smoothing::default().with_flags(&cut(Some(w)));
             assert!(how.is_err(), "{w}");
         }
         let default_cut = Smoothing {
             cut: Some(4.0),
             ..Smoothing::default()
         };
+        assert_eq!(default_cut.with_flags(&cut(Some(0.0))).unwrap().cut, None);
+        assert_eq!(default_cut.with_flags(&cut(None)).unwrap().cut, Some(4.0));
         assert_eq!(
-            default_cut.with_flags(None, None, Some(0.0)).unwrap().cut,
-            None
-        );
-        assert_eq!(
-            default_cut.with_flags(None, None, None).unwrap().cut,
-            Some(4.0)
-        );
-        assert_eq!(
-            default_cut.with_flags(None, None, Some(1.0)).unwrap().cut,
+            default_cut.with_flags(&cut(Some(1.0))).unwrap().cut,
             Some(1.0)
         );
+        for f in [-0.1, 1.5, f64::NAN] {
+            let flags = SmoothArgs {
+                cut_convex: Some(f),
+                ..cut(Some(1.0))
+            };
+            assert!(Smoothing::default().with_flags(&flags).is_err(), "{f}");
+        }
+        let flags = SmoothArgs {
+            cut_convex: Some(0.2),
+            ..SmoothArgs::default()
+        };
+        let how = default_cut.with_flags(&flags).unwrap();
+        assert_eq!((how.cut, how.cut_convex), (Some(4.0), Some(0.2)));
+        let creased = Smoothing {
+            crease: Some(0.3),
+            ..default_cut
+        };
+        let flags = |s| SmoothArgs {
+            smooth_crease: s,
+            ..SmoothArgs::default()
+        };
+        assert_eq!(creased.with_flags(&flags(Some(0.0))).unwrap().crease, None);
+        assert_eq!(creased.with_flags(&flags(None)).unwrap().crease, Some(0.3));
+        assert!(creased.with_flags(&flags(Some(-0.3))).is_err());
     }
 }

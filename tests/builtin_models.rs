@@ -475,9 +475,9 @@ fn eval_smooth_flags_change_the_labels() {
         "--data",
         d,
         "--smooth-crease",
-        "0",
+        "-0.1",
     ];
-    fails_in_one_line(&args, "--smooth-crease 0");
+    fails_in_one_line(&args, "--smooth-crease -0.1");
     let mesh = root().join("fixtures/meshcnn/coseg_aliens/test/10.obj");
     let out = tmp.path().join("labels.json");
     let (mesh, out) = (mesh.to_str().unwrap(), out.to_str().unwrap());
@@ -638,6 +638,10 @@ fn vases_cut_default_can_be_turned_off_and_bad_weights_are_refused() {
     for w in ["-1", "inf", "1e9"] {
         let args = ["eval", "--model", "vases", "--data", d, "--cut", w];
         fails_in_one_line(&args, "--cut");
+    }
+    for f in ["-0.5", "1.5"] {
+        let args = ["eval", "--model", "vases", "--data", d, "--cut-convex", f];
+        fails_in_one_line(&args, "--cut-convex");
     }
     let mesh = root().join("fixtures/meshcnn/coseg_vases/test/0014.obj");
     let out = tmp.path().join("labels.json");
