@@ -106,11 +106,12 @@ fn met_models_lists_the_four() {
     assert_eq!(cards[0]["smooth"], 64);
     assert_eq!(cards[0]["smooth_crease"], 0.1);
     assert!(cards[1]["smooth"].is_null() && cards[3]["smooth"].is_null());
-    // The minimum cut, chosen on validation (session 29): vases and human; not aliens, chairs.
+    // The minimum cut, chosen on validation (sessions 29-30): vases and human; not aliens, chairs.
     assert_eq!(
         (&cards[3]["cut"], &cards[3]["smooth_crease"]),
-        (&4.0.into(), &0.3.into())
+        (&8.0.into(), &0.1.into())
     );
+    assert_eq!(cards[3]["cut_convex"], 0.2);
     assert_eq!(
         (&human["cut"], &human["smooth_crease"]),
         (&0.25.into(), &0.3.into())
@@ -620,10 +621,10 @@ fn up_auto_finds_the_up_axis_of_a_vase_and_an_alien() {
     }
 }
 
-/// The vases model reads its labels off a minimum cut by default (`--smooth-crease 0.3 --cut
-/// 4`, chosen on validation): `--cut 0` turns it off and changes the fixture meshes' scores
-/// (measured: 99.18 / 100 / 85.52 with it, 98.34 / 98.96 / 85.06 without); `met models` lists
-/// the default; a bad weight is refused in one line, by eval and by predict.
+/// The vases model reads its labels off a minimum cut by default (`--smooth-crease 0.1 --cut 8
+/// --cut-convex 0.2`, chosen on validation): `--cut 0` turns it off and changes the fixture
+/// meshes' scores (measured: 99.34 / 100 / 85.52 with it, 98.34 / 98.96 / 85.06 without);
+/// `met models` lists the default; a bad weight or convex factor is refused in one line.
 #[test]
 fn vases_cut_default_can_be_turned_off_and_bad_weights_are_refused() {
     let tmp = tempfile::tempdir().unwrap();
@@ -634,7 +635,7 @@ fn vases_cut_default_can_be_turned_off_and_bad_weights_are_refused() {
     assert_eq!(cut.len(), 3, "{cut:?}");
     let mean = |s: &[(String, f64)]| s.iter().map(|m| m.1).sum::<f64>() / s.len() as f64;
     assert!(mean(&cut) > mean(&uncut), "cut {cut:?}, none {uncut:?}");
-    assert!(ok(&["models"]).contains("--smooth-crease 0.3 --cut 4"));
+    assert!(ok(&["models"]).contains("--smooth-crease 0.1 --cut 8 --cut-convex 0.2"));
     for w in ["-1", "inf", "1e9"] {
         let args = ["eval", "--model", "vases", "--data", d, "--cut", w];
         fails_in_one_line(&args, "--cut");
