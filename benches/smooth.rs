@@ -1,6 +1,7 @@
 //! `--smooth` and `--cut` time per mesh on one thread, on prepared fixture meshes: human's
-//! 8 steps (area weights), aliens' 64 steps (crease 0.1), and the minimum cut (src/graphcut.rs)
-//! at W 4 on a vase (4 classes) and a body (8 classes). Run: `cargo bench --bench smooth`.
+//! 8 steps (area weights), aliens' 64 steps (crease 0.1), and the minimum cut (src/graphcut.rs):
+//! the vases default (W 8, convex folds at 0.2) on a vase (4 classes), W 4 on a body (8
+//! classes). Run: `cargo bench --bench smooth`.
 //!
 //! Measured here (release, 2 cores shared with two training runs): median (min) 0.40 (0.37) ms
 //! for human's 8 steps, 2.66 (2.31) ms for aliens' 64 steps, per 1500-face mesh; `met predict`
@@ -38,9 +39,9 @@ fn main() {
             4,
             Smoothing {
                 steps: 0,
-                crease: Some(0.3),
-                cut: Some(4.0),
-                cut_convex: None,
+                crease: Some(0.1),
+                cut: Some(8.0),
+                cut_convex: Some(0.2),
             },
         ),
         (
@@ -82,11 +83,12 @@ fn main() {
         }
         ms.sort_by(f64::total_cmp);
         println!(
-            "{file} ({} faces, {classes} classes, {} steps, crease {:?}, cut {:?}): median {:.2} ms, min {:.2} ms",
+            "{file} ({} faces, {classes} classes, {} steps, crease {:?}, cut {:?}, convex {:?}): median {:.2} ms, min {:.2} ms",
             b.num_faces(),
             how.steps,
             how.crease,
             how.cut,
+            how.cut_convex,
             ms[ms.len() / 2],
             ms[0]
         );

@@ -726,7 +726,24 @@ results/export.sh coseg_chairs chairs "COSEG chairs (large set): back, seat, leg
 #   Rule G2, aliens again on the shipped recipe's own V40 pair (session 25's E and E1, block "HEAT KERNEL
 #   SIGNATURES ON ALIENS" above; replicas resumed to epoch 150 in session 29): the same aliens loop with
 #   --model "$WORK/runs/aliens_v40_pair" (make_ensemble of the two last/): +0.22 at best, not adopted.
-SMOOTH_CREASE=0.3 CUT=4 \
+# CONCAVE BOUNDARIES AND HEAVIER CUTS (session 30, met at 5f15d9e, --cut-convex new): rule G3 on the same
+# validation meshes as G1 (results/cut_validation.txt): W {8, 16, 32} at G1's creases, and
+# --cut-convex F {0.5, 0.2, 0} x crease {0.3, 0.1} (aliens {0.1, 0.3, 0.03}) x W {0.5 .. 16}:
+#   g3_grid() { # model data split flags...
+#     local model=$1 data=$2 split=$3; shift 3
+#     for c in 0 0.3 0.1; do for w in 8 16 32; do   # (aliens: c in 0.1 0.3 0.03)
+#       "$MET" eval --model "$model" --data "$data" --split "$split" "$@" --smooth-crease $c --cut $w; done; done
+#     for f in 0.5 0.2 0; do for c in 0.3 0.1; do for w in 0.5 1 2 4 8 16; do
+#       "$MET" eval --model "$model" --data "$data" --split "$split" "$@" --smooth-crease $c --cut $w --cut-convex $f
+#     done; done; done; }
+#   g3_grid chairs "$WORK/prep/coseg_chairs_fv" val
+#   g3_grid vases "$WORK/prep/coseg_vases_l4_fv" val
+#   g3_grid "$WORK/runs/aliens_v40_pair" "$WORK/prep/coseg_aliens_h16_v40" val --smooth 64
+#   (human: crease 0.3, W 0.25 0.5 1, each F, beside --up auto --headings 4 --up-score shares --smooth 8)
+# vases adopted --smooth-crease 0.1 --cut 8 --cut-convex 0.2 (97.29% -> 97.75%), so its export below
+# scores the test split with them (97.55% -> 97.48%, turned 97.82% -> 98.03%); session 30 scored
+# models/vases itself and wrote the card's figures and flags by hand, as session 29 did.
+SMOOTH_CREASE=0.1 CUT=8 CUT_CONVEX=0.2 \
 RUN=coseg_vases_l4_pair PREP=coseg_vases_l4 CHECKPOINT=ensemble PRESET="small (two seeds)" results/export.sh coseg_vases vases \
   "COSEG vases (large set): four parts, top to bottom; the mean of two models" - 150 "see results/run.sh (coseg_vases)" "$WORK"
 cp "$WORK/runs/coseg_vases_l4_s1/metrics.jsonl" results/coseg_vases/metrics_member1.jsonl
