@@ -106,7 +106,7 @@ fn met_models_lists_the_four() {
     assert_eq!(cards[0]["smooth"], 64);
     assert_eq!(cards[0]["smooth_crease"], 0.1);
     assert!(cards[1]["smooth"].is_null() && cards[3]["smooth"].is_null());
-    // The minimum cut, chosen on validation (sessions 29-30): vases and human; not aliens, chairs.
+    // The minimum cut, chosen on validation (sessions 29-30): vases, aliens and human; not chairs.
     assert_eq!(
         (&cards[3]["cut"], &cards[3]["smooth_crease"]),
         (&8.0.into(), &0.1.into())
@@ -116,7 +116,11 @@ fn met_models_lists_the_four() {
         (&human["cut"], &human["smooth_crease"]),
         (&0.25.into(), &0.3.into())
     );
-    assert!(cards[0]["cut"].is_null() && cards[1]["cut"].is_null());
+    assert_eq!(
+        (&cards[0]["cut"], &cards[0]["cut_convex"]),
+        (&16.0.into(), &0.0.into())
+    );
+    assert!(cards[1]["cut"].is_null());
     // The prep each model's data needs: vases lambda 4, the others DESIGN.md's 8.
     assert_eq!(cards[3]["prep"]["lambda"], 4.0);
     assert_eq!(cards[1]["prep"]["lambda"], 8.0);
