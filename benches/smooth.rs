@@ -1,7 +1,8 @@
 //! `--smooth` and `--cut` time per mesh on one thread, on prepared fixture meshes: human's
 //! 8 steps (area weights), aliens' 64 steps (crease 0.1), and the minimum cut (src/graphcut.rs):
-//! the vases default (W 8, convex folds at 0.2) on a vase (4 classes), W 4 on a body (8
-//! classes). Run: `cargo bench --bench smooth`.
+//! the vases default (W 8, convex folds at 0.2) on a vase (4 classes), the aliens default (W 16
+//! after its 64 steps, convex folds at 0) on an alien, W 4 on a body (8 classes). Run: `cargo
+//! bench --bench smooth`.
 //!
 //! Measured here (release, 2 cores shared with two training runs): median (min) 0.40 (0.37) ms
 //! for human's 8 steps, 2.66 (2.31) ms for aliens' 64 steps, per 1500-face mesh; `met predict`
@@ -32,6 +33,16 @@ fn main() {
                 crease: Some(0.1),
                 cut: None,
                 cut_convex: None,
+            },
+        ),
+        (
+            "coseg_aliens/test/10.obj",
+            4,
+            Smoothing {
+                steps: 64,
+                crease: Some(0.1),
+                cut: Some(16.0),
+                cut_convex: Some(0.0),
             },
         ),
         (

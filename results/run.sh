@@ -740,6 +740,7 @@ results/export.sh coseg_chairs chairs "COSEG chairs (large set): back, seat, leg
 #   g3_grid vases "$WORK/prep/coseg_vases_l4_fv" val
 #   g3_grid "$WORK/runs/aliens_v40_pair" "$WORK/prep/coseg_aliens_h16_v40" val --smooth 64
 #   (human: crease 0.3, W 0.25 0.5 1, each F, beside --up auto --headings 4 --up-score shares --smooth 8)
+#   aliens adopted --cut 16 --cut-convex 0 (98.52% -> 99.35%; its export is below); chairs and human not.
 # vases adopted --smooth-crease 0.1 --cut 8 --cut-convex 0.2 (97.29% -> 97.75%), so its export below
 # scores the test split with them (97.55% -> 97.48%, turned 97.82% -> 98.03%); session 30 scored
 # models/vases itself and wrote the card's figures and flags by hand, as session 29 did.
@@ -781,6 +782,19 @@ cp "$WORK/runs/coseg_aliens_h16_all_s1/metrics.jsonl" results/coseg_aliens/metri
 #   models/aliens/ then holds 0/ and 1/ (config.json and model.safetensors of each Q8_0 export),
 #   ensemble.json, and card.json with the new test figures, preset "small (two seeds)" and
 #   q8_label_agreement (session 25 wrote it with a few lines of Python from those files).
+# Since session 30 aliens also reads its labels off the cut, --cut 16 --cut-convex 0 (rule G3 above the vases
+# export: 98.52% -> 99.35% on V40), scored on the built-in itself and written into the card by hand:
+"$MET" eval --data "$WORK/prep/coseg_aliens_h16" --model aliens --smooth 64 --smooth-crease 0.1 --cut 16 \
+  --cut-convex 0 > results/coseg_aliens/eval.json           # 98.15%; with --turn up > eval_turned.json: 98.12%
+# A THIRD ALIENS SEED (session 30, rule T1, met at 26b0eb6, -j 1, beside a full-data run and the G3
+# evals, 15-38 s an epoch), not chosen: E's recipe with --seed 2 on V40, the trio with the pair's last/
+# 98.45% against 98.52% (results/coseg_aliens/seed2_validation.txt):
+#   "$MET" train --data "$WORK/prep/coseg_aliens_h16_v40" --out "$WORK/runs/coseg_aliens_h16_v40_s2" \
+#     --preset small --lr 5e-4 --batch-size 4 --micro-batch 2 --schedule cosine --seed 2 "${v40[@]}"
+#   target/release/examples/make_ensemble --out "$WORK/runs/aliens_v40_trio" "$WORK/runs/coseg_aliens_h16_v40/last" \
+#     "$WORK/runs/coseg_aliens_h16_v40_s1/last" "$WORK/runs/coseg_aliens_h16_v40_s2/last"
+#   "$MET" eval --data "$WORK/prep/coseg_aliens_h16_v40" --split val --model "$WORK/runs/aliens_v40_trio" \
+#     --smooth 64 --smooth-crease 0.1
 # THE SIGNATURE OVER 128 EIGENPAIRS ON ALIENS (session 28, met at 43cad31, -j 1, beside up to
 # three runs, ~25-54 s an epoch), not chosen: E's and E1's recipes on data prepared with --hks 16
 # --hks-basis 128, on the same T129/V40; the pair's last/ smoothed 98.20% against 98.52% for E + E1
