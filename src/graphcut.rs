@@ -7,9 +7,10 @@
 //! a_i: face area over the mesh's mean face area; e_ij: the length of the edge faces i and j
 //! share over the mesh's mean shared-edge length; c_ij: the crease factor of [`crate::smooth`]
 //! (1 without `--smooth-crease`; with `--cut-convex F` a convex fold's angle counts F times, so
-//! cutting along a convex fold costs more than along a concave one). Minimised by alpha-expansion (Boykov, Veksler and Zabih 2001),
-//! each move an s-t minimum cut ([`MaxFlow`]); the result is within a factor 2 of the optimum
-//! for a Potts term and never worse than the face-by-face labels it starts from.
+//! cutting along a convex fold costs more than along a concave one, [`Fold`]). Minimised by
+//! alpha-expansion (Boykov, Veksler and Zabih 2001), each move an s-t minimum cut
+//! ([`MaxFlow`]); the result is within a factor 2 of the optimum for a Potts term and never
+//! worse than the face-by-face labels it starts from.
 
 use crate::bundle::Bundle;
 
