@@ -76,6 +76,16 @@ impl Bundle {
         &self.features[i * d + 9..i * d + 12]
     }
 
+    /// n_i . n_j of faces `i` and `j` (in f32, the precision the built-in models' smoothing
+    /// and cut defaults were chosen in).
+    pub fn normal_cos(&self, i: usize, j: usize) -> f32 {
+        self.normal(i)
+            .iter()
+            .zip(self.normal(j))
+            .map(|(a, b)| a * b)
+            .sum()
+    }
+
     /// The centroid of face `i` in the standardised frame: the mean of its three corners,
     /// columns 0..9 of its feature row.
     pub fn centroid(&self, i: usize) -> [f64; 3] {

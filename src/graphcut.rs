@@ -34,8 +34,7 @@ impl Fold {
         let Some(s) = self.crease else {
             return 1.0;
         };
-        let (ni, nj) = (bundle.normal(i), bundle.normal(j));
-        let cos: f32 = ni.iter().zip(nj).map(|(a, b)| a * b).sum();
+        let cos = bundle.normal_cos(i, j);
         let eta = if self.convex != 1.0 && is_convex(bundle, i, j) {
             self.convex
         } else {
@@ -479,13 +478,7 @@ mod tests {
             for i in 0..b.num_faces() {
                 for &j in &b.neighbors[i * b.k..(i + 1) * b.k] {
                     let Ok(j) = usize::try_from(j) else { continue };
-                    let cos: f32 = b
-                        .normal(i)
-                        .iter()
-                        .zip(b.normal(j))
-                        .map(|(x, y)| x * y)
-                        .sum();
-                    if cos < 0.5 {
+                    if b.normal_cos(i, j) < 0.5 {
                         assert_eq!(is_convex(b, i, j), outward, "faces {i}, {j}");
                         folds += 1;
                     }

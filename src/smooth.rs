@@ -93,20 +93,21 @@ impl Smoothing {
     pub fn with_flags(self, flags: &SmoothArgs) -> Result<Self> {
         let how = Self {
             steps: flags.smooth.unwrap_or(self.steps),
-            crease: match flags.smooth_crease {
-                Some(0.0) => None,
-                Some(s) => Some(s),
-                None => self.crease,
-            },
-            cut: match flags.cut {
-                Some(0.0) => None,
-                Some(w) => Some(w),
-                None => self.cut,
-            },
+            crease: zero_is_off(flags.smooth_crease, self.crease),
+            cut: zero_is_off(flags.cut, self.cut),
             cut_convex: flags.cut_convex.or(self.cut_convex),
         };
         how.check()?;
         Ok(how)
+    }
+}
+
+/// A flag over a model's default, where 0 turns the default off.
+fn zero_is_off(flag: Option<f64>, default: Option<f64>) -> Option<f64> {
+    match flag {
+        Some(0.0) => None,
+        Some(v) => Some(v),
+        None => default,
     }
 }
 
@@ -179,7 +180,6 @@ fn diffuse(probs: &mut [Vec<f32>], bundle: &Bundle, how: &Smoothing) {
 /// Per real face: its real neighbours and their weights, summing to 1 (empty: no neighbour
 /// of positive weight).
 fn neighbour_weights(bundle: &Bundle, faces: usize, crease: Option<f64>) -> Vec<Vec<(usize, f32)>> {
-    let normal = |i: usize| bundle.normal(i);
     (0..faces)
         .map(|i| {
             let mut row: Vec<(usize, f32)> = bundle.neighbors[i * bundle.k..(i + 1) * bundle.k]
@@ -187,10 +187,8 @@ fn neighbour_weights(bundle: &Bundle, faces: usize, crease: Option<f64>) -> Vec<
                 .filter_map(|&j| usize::try_from(j).ok().filter(|&j| j < faces))
                 .map(|j| {
                     // In f32: the precision the built-in models' defaults were chosen and scored in.
-                    let fold = crease.map_or(1.0, |s| {
-                        let cos: f32 = normal(i).iter().zip(normal(j)).map(|(a, b)| a * b).sum();
-                        (-(1.0 - cos) / s as f32).exp()
-                    });
+                    let fold =
+                        crease.map_or(1.0, |s| (-(1.0 - bundle.normal_cos(i, j)) / s as f32).exp());
                     (j, bundle.area[j] * fold)
                 })
                 .filter(|&(_, w)| w > 0.0 && w.is_finite())
