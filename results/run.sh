@@ -853,3 +853,23 @@ cp "$WORK/runs/human_seg_b128_s1/metrics.jsonl" results/human_seg/metrics_member
 #   target/release/examples/make_ensemble --out "$WORK/runs/vases_trio" models/vases/0 models/vases/1 "$WORK/q8/V3"
 #   "$MET" eval --data "$WORK/prep/coseg_chairs_h16_fv" --split val --model "$WORK/runs/chairs_pair"
 #   "$MET" eval --data "$WORK/prep/coseg_vases_l4_h16_fv" --split val --model "$WORK/runs/vases_trio"
+#
+# A WIDE MEMBER FOR CHAIRS AND VASES (session 31, met at 21b2da2, -j 1, the two side by side),
+# not chosen: the human set's wider widths on each COSEG recipe, trained with met train --seed 0's
+# own draw of validation meshes (the shipped runs'; no --val-split), scored in Q8_0 beside the
+# shipped model(s) with the shipped flags; the rule, fixed first: 0.3 points above the shipped
+# model(s) and above the wide member alone (results/second_members_validation.txt). Chairs pair
+# 98.67% against 99.11%, vases trio 96.81% against 97.75%.
+#   wide=(--config '{"d_t": 192, "d_p": 384}' --rotate up --stretch 0.15 -j 1)
+#   "$MET" train --data "$WORK/prep/coseg_chairs" --out "$WORK/runs/chairs_wide" "${base[@]}" "${wide[@]}" --epochs 80
+#   "$MET" train --data "$WORK/prep/coseg_vases_l4" --out "$WORK/runs/vases_wide" "${base[@]}" "${wide[@]}" --epochs 60
+#   (exported with --storage q8 and paired with models/chairs, models/vases/0 and 1 as the session-26
+#   members above; evaluated on coseg_chairs_fv and coseg_vases_l4_fv, vases with
+#   --smooth-crease 0.1 --cut 8 --cut-convex 0.2)
+# HEADINGS OVER THE NEW CUT DEFAULTS (session 31, rule H1), not chosen: --headings 4 and 8 with each
+# model's shipped flags: chairs 99.16% / 99.15% against 99.11%, vases 97.73% / 97.73% against 97.75%
+# (the bar: 0.3 points; results/coseg_tta_validation.txt).
+#   for h in 4 8; do
+#     "$MET" eval --data "$WORK/prep/coseg_chairs_fv" --split val --model chairs --headings $h
+#     "$MET" eval --data "$WORK/prep/coseg_vases_l4_fv" --split val --model vases --headings $h
+#   done

@@ -454,22 +454,34 @@ fn num_classes(members: &[MeT]) -> Result<usize> {
         .ok_or_else(|| Error::invalid("an ensemble without members"))
 }
 
-/// logits: [B, N, C] of `chunk`, as the log of its class probabilities smoothed over each
-/// mesh (unchanged without smoothing steps).
+/// logits: [B, N, C] of `chunk` -> (the log of its class probabilities smoothed over each
+/// mesh, the same with the cut's labels imposed); both are `logits` itself when nothing
+/// smooths. The loss is read off the first: the cut swaps probabilities only so that the labels
+/// read off them are its own.
 fn smoothed_logits(
     logits: candle_core::Tensor,
     chunk: &[&Bundle],
     how: &Smoothing,
-) -> Result<candle_core::Tensor> {
+) -> Result<(candle_core::Tensor, candle_core::Tensor)> {
     if !crate::smooth::is_active(how) {
-        return Ok(logits);
+        return Ok((logits.clone(), logits));
     }
     let mut probs = candle_nn::ops::softmax_last_dim(&logits)?.to_vec3::<f32>()?;
-    crate::smooth::smooth_each(&mut probs, chunk, how);
-    let flat: Vec<f32> = probs.into_iter().flatten().flatten().collect();
-    let smoothed = candle_core::Tensor::from_vec(flat, logits.shape(), logits.device())?;
+    crate::smooth::diffuse_each(&mut probs, chunk, how);
+    let smoothed = log_of(&probs, &logits)?;
+    if how.cut.is_none() {
+        return Ok((smoothed.clone(), smoothed));
+    }
+    crate::smooth::cut_each(&mut probs, chunk, how);
+    Ok((smoothed, log_of(&probs, &logits)?))
+}
+
+/// probs [B][N][C] as a tensor of their logs, of `like`'s shape and device.
+fn log_of(probs: &[Vec<Vec<f32>>], like: &candle_core::Tensor) -> Result<candle_core::Tensor> {
+    let flat: Vec<f32> = probs.iter().flatten().flatten().copied().collect();
+    let t = candle_core::Tensor::from_vec(flat, like.shape(), like.device())?;
     // A probability that underflowed to 0 would give an infinite loss.
-    Ok(smoothed.maximum(1e-30f64)?.log()?)
+    Ok(t.maximum(1e-30f64)?.log()?)
 }
 
 /// One mesh of a chunk: (predicted rows, loss of a labelled mesh, confidence).
@@ -483,9 +495,9 @@ fn score_chunk(
     device: &Device,
 ) -> Result<Vec<ChunkRow>> {
     let logits = crate::views::mean_logits(members, chunk, how.attention, how.views, device)?;
-    let logits = smoothed_logits(logits, chunk, &how.smooth)?;
+    let (smoothed, logits) = smoothed_logits(logits, chunk, &how.smooth)?;
     let targets = crate::data::targets(chunk, device)?;
-    let losses = crate::data::weighted_cross_entropy(&logits, &targets)?.to_vec1::<f32>()?;
+    let losses = crate::data::weighted_cross_entropy(&smoothed, &targets)?.to_vec1::<f32>()?;
     let rows = crate::data::argmax_rows(&logits)?;
     // best: [B, N] largest class probability of each row
     let best = candle_nn::ops::softmax_last_dim(&logits)?

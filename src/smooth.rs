@@ -113,8 +113,21 @@ fn zero_is_off(flag: Option<f64>, default: Option<f64>) -> Option<f64> {
 
 /// [`smooth`] each mesh of a batch: probs [B][rows][classes], one `bundles` entry per mesh.
 pub fn smooth_each(probs: &mut [Vec<Vec<f32>>], bundles: &[&Bundle], how: &Smoothing) {
+    diffuse_each(probs, bundles, how);
+    cut_each(probs, bundles, how);
+}
+
+/// The averaging steps of [`smooth_each`] alone (no cut): the probabilities the cut reads.
+pub fn diffuse_each(probs: &mut [Vec<Vec<f32>>], bundles: &[&Bundle], how: &Smoothing) {
     for (p, b) in probs.iter_mut().zip(bundles) {
-        smooth(p, b, how);
+        diffuse(p, b, how);
+    }
+}
+
+/// The cut of [`smooth_each`] alone (nothing without `--cut`), after [`diffuse_each`].
+pub fn cut_each(probs: &mut [Vec<Vec<f32>>], bundles: &[&Bundle], how: &Smoothing) {
+    for (p, b) in probs.iter_mut().zip(bundles) {
+        cut(p, b, how);
     }
 }
 
@@ -122,6 +135,11 @@ pub fn smooth_each(probs: &mut [Vec<Vec<f32>>], bundles: &[&Bundle], how: &Smoot
 /// left as they are.
 pub fn smooth(probs: &mut [Vec<f32>], bundle: &Bundle, how: &Smoothing) {
     diffuse(probs, bundle, how);
+    cut(probs, bundle, how);
+}
+
+/// With `--cut`: the cut's labels imposed on `probs` ([`impose`]).
+fn cut(probs: &mut [Vec<f32>], bundle: &Bundle, how: &Smoothing) {
     if let Some(weight) = how.cut {
         let fold = crate::graphcut::Fold {
             crease: how.crease,

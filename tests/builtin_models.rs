@@ -627,7 +627,8 @@ fn up_auto_finds_the_up_axis_of_a_vase_and_an_alien() {
 
 /// The vases model reads its labels off a minimum cut by default (`--smooth-crease 0.1 --cut 8
 /// --cut-convex 0.2`, chosen on validation): `--cut 0` turns it off and changes the fixture
-/// meshes' scores (measured: 99.34 / 100 / 85.52 with it, 98.34 / 98.96 / 85.06 without);
+/// meshes' scores (measured: 99.34 / 100 / 85.52 with it, 98.34 / 98.96 / 85.06 without) but not
+/// the loss, which is the probabilities' (the cut picks labels, it makes no probabilities);
 /// `met models` lists the default; a bad weight or convex factor is refused in one line.
 #[test]
 fn vases_cut_default_can_be_turned_off_and_bad_weights_are_refused() {
@@ -639,6 +640,13 @@ fn vases_cut_default_can_be_turned_off_and_bad_weights_are_refused() {
     assert_eq!(cut.len(), 3, "{cut:?}");
     let mean = |s: &[(String, f64)]| s.iter().map(|m| m.1).sum::<f64>() / s.len() as f64;
     assert!(mean(&cut) > mean(&uncut), "cut {cut:?}, none {uncut:?}");
+    let loss = |extra: &[&str]| {
+        let mut args = vec!["eval", "--model", "vases", "--data", d];
+        args.extend_from_slice(extra);
+        let r: serde_json::Value = serde_json::from_str(&ok(&args)).unwrap();
+        r["loss"].as_f64().unwrap()
+    };
+    assert_eq!(loss(&[]), loss(&["--cut", "0"]));
     assert!(ok(&["models"]).contains("--smooth-crease 0.1 --cut 8 --cut-convex 0.2"));
     for w in ["-1", "inf", "1e9"] {
         let args = ["eval", "--model", "vases", "--data", d, "--cut", w];
