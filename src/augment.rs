@@ -276,6 +276,24 @@ pub fn flip_eigenvectors(bundle: &mut Bundle, signs: &[f32]) {
     transform(bundle, &rotation_about_y(0.0), 1.0, [0.0; 3], signs);
 }
 
+/// Mirror the real feature rows of `bundle` in the plane x = 0 (x -> -x for every vertex and
+/// normal), listing each face's vertices in the other order so that they still wind counter-
+/// clockwise about the mirrored normal: the mesh's mirror image, as a file of it would be
+/// prepared. The Laplacian eigenvectors and the signature, intrinsic, are left as they are.
+pub fn mirror(bundle: &mut Bundle) {
+    let d = bundle.feature_dim();
+    let f = bundle.meta.num_faces.min(bundle.n);
+    for row in bundle.features.chunks_exact_mut(d).take(f) {
+        for x in [0, 3, 6, 9] {
+            row[x] = -row[x];
+        }
+        // (v0, v1, v2) -> (v0, v2, v1)
+        for k in 0..3 {
+            row.swap(3 + k, 6 + k);
+        }
+    }
+}
+
 /// A copy of `bundle` turned by `rot`.
 pub fn turned(bundle: &Bundle, rot: &[[f32; 3]; 3]) -> Bundle {
     let mut b = bundle.clone();

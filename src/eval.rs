@@ -68,6 +68,11 @@ pub struct EvalArgs {
     /// [default: the built-in model's (see `met models`), else 1]
     #[arg(long, value_name = "K")]
     pub sign_flips: Option<usize>,
+    /// Also label each view mirrored (x -> -x; a mirror image holds the same parts) and
+    /// average over both: twice the forward passes. [default: the built-in model's, else
+    /// false]
+    #[arg(long, num_args = 0..=1, default_missing_value = "true", value_name = "BOOL")]
+    pub mirror: Option<bool>,
     #[command(flatten)]
     pub smoothing: crate::smooth::SmoothArgs,
     /// Also draw the confusion matrix (rows: truth, columns: predicted) as a PNG (or .svg).
@@ -128,7 +133,9 @@ pub fn evaluate(args: &EvalArgs) -> Result<EvalReport> {
         return Err(Error::invalid("--batch-size must be at least 1"));
     }
     let usage = crate::builtin::default_usage(&args.model);
-    let views = usage.views.with_flags(args.headings, args.sign_flips)?;
+    let views = usage
+        .views
+        .with_flags(args.headings, args.sign_flips, args.mirror)?;
     let smooth = usage.smooth.with_flags(&args.smoothing)?;
     let device = args.device.device()?;
     let workers = Workers::new(args.jobs, &device)?;

@@ -60,6 +60,11 @@ pub struct PredictArgs {
     /// model's (see `met models`), else 1]
     #[arg(long, value_name = "K")]
     pub sign_flips: Option<usize>,
+    /// Also label each view mirrored (x -> -x; a mirror image holds the same parts) and
+    /// average over both: twice the forward passes. [default: the built-in model's, else
+    /// false]
+    #[arg(long, num_args = 0..=1, default_missing_value = "true", value_name = "BOOL")]
+    pub mirror: Option<bool>,
     #[command(flatten)]
     pub smoothing: crate::smooth::SmoothArgs,
     /// One mesh: where to write labels.json (one 0-based label per input face, the class
@@ -159,7 +164,9 @@ impl Predictor {
     pub fn new(args: &PredictArgs) -> Result<Self> {
         let device = args.device.device()?;
         let usage = crate::builtin::default_usage(&args.model);
-        let views = usage.views.with_flags(args.headings, args.sign_flips)?;
+        let views = usage
+            .views
+            .with_flags(args.headings, args.sign_flips, args.mirror)?;
         let smooth = usage.smooth.with_flags(&args.smoothing)?;
         let loaded = crate::builtin::load_model(&args.model, &device)?;
         let up_score = args.up_score.unwrap_or(usage.up_score);

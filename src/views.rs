@@ -1,7 +1,8 @@
 //! Test-time views of a mesh: the copies whose class probabilities `met eval` and `met predict`
-//! average (`--headings`, `--sign-flips`). A model trained with random headings and random
-//! eigenvector signs should not depend on either; averaging over several of each takes out
-//! what it still does.
+//! average (`--headings`, `--sign-flips`, `--mirror`). A model trained with random headings and
+//! random eigenvector signs should not depend on either; averaging over several of each takes
+//! out what it still does. A mirror image of a chair, a vase or a body is one too, of the same
+//! parts (no data set here tells left from right).
 
 use crate::bundle::Bundle;
 use crate::model::{Attention, Batch, MeT};
@@ -12,13 +13,16 @@ use rand::{Rng, SeedableRng};
 /// The most `--headings` or `--sign-flips` accepted: each is a forward pass of every mesh.
 pub const MAX_VIEWS: usize = 64;
 
-/// Which copies of each mesh are labelled: every heading with every sign pattern.
+/// Which copies of each mesh are labelled: every heading with every sign pattern, each also
+/// mirrored with `mirror`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Views {
     /// Headings about the up axis: 0, 360/K, 2 x 360/K, ... degrees (1: as given).
     pub headings: usize,
     /// Sign patterns of the Laplacian eigenvector columns ([`sign_pattern`]; 1: as given).
     pub sign_flips: usize,
+    /// Each of those views also mirrored ([`crate::augment::mirror`]): twice the passes.
+    pub mirror: bool,
 }
 
 impl Default for Views {
@@ -27,6 +31,7 @@ impl Default for Views {
         Self {
             headings: 1,
             sign_flips: 1,
+            mirror: false,
         }
     }
 }
@@ -45,12 +50,18 @@ impl Views {
         Ok(())
     }
 
-    /// These views with the flags given (`--headings`, `--sign-flips`) in place of their own,
-    /// checked.
-    pub fn with_flags(self, headings: Option<usize>, sign_flips: Option<usize>) -> Result<Self> {
+    /// These views with the flags given (`--headings`, `--sign-flips`, `--mirror`) in place of
+    /// their own, checked.
+    pub fn with_flags(
+        self,
+        headings: Option<usize>,
+        sign_flips: Option<usize>,
+        mirror: Option<bool>,
+    ) -> Result<Self> {
         let views = Self {
             headings: headings.unwrap_or(self.headings),
             sign_flips: sign_flips.unwrap_or(self.sign_flips),
+            mirror: mirror.unwrap_or(self.mirror),
         };
         views.check()?;
         Ok(views)
@@ -58,6 +69,11 @@ impl Views {
 
     /// Forward passes per mesh and model.
     pub fn count(&self) -> usize {
+        self.unmirrored() * if self.mirror { 2 } else { 1 }
+    }
+
+    /// Views before mirroring: every heading with every sign pattern.
+    fn unmirrored(&self) -> usize {
         self.headings.max(1) * self.sign_flips.max(1)
     }
 
@@ -66,12 +82,16 @@ impl Views {
         self.count() == 1
     }
 
-    /// View `k` (0 .. [`Views::count`]) of `bundle`: heading `k / sign_flips`, sign pattern
-    /// `k % sign_flips`.
+    /// View `k` (0 .. [`Views::count`]) of `bundle`: with j = k mod (headings x sign_flips),
+    /// heading `j / sign_flips`, sign pattern `j % sign_flips`, mirrored for the second half.
     pub fn view(&self, bundle: &Bundle, k: usize) -> Bundle {
+        let (mirrored, j) = (k >= self.unmirrored(), k % self.unmirrored());
         let flips = self.sign_flips.max(1);
-        let (heading, pattern) = (k / flips, k % flips);
+        let (heading, pattern) = (j / flips, j % flips);
         let mut b = bundle.clone();
+        if mirrored {
+            crate::augment::mirror(&mut b);
+        }
         if heading > 0 {
             let angle = std::f64::consts::TAU * heading as f64 / self.headings as f64;
             crate::augment::turn_about_up(&mut b, angle);
@@ -183,6 +203,7 @@ mod tests {
         let views = Views {
             headings: 2,
             sign_flips: 2,
+            mirror: false,
         };
         assert_eq!(views.count(), 4);
         let same = views.view(&b, 0);
@@ -212,6 +233,7 @@ mod tests {
         let bad = Views {
             headings: 1,
             sign_flips: 0,
+            mirror: true,
         };
         assert!(bad
             .check()
@@ -221,8 +243,63 @@ mod tests {
         let bad = Views {
             headings: MAX_VIEWS + 1,
             sign_flips: 1,
+            mirror: false,
         };
         assert!(bad.check().unwrap_err().to_string().contains("--headings"));
         assert!(Views::default().check().is_ok());
+    }
+
+    /// (v1 - v0) x (v2 - v0) . n of a feature row: its winding about its normal.
+    fn winding(row: &[f32]) -> f32 {
+        let v = |k: usize| [row[3 * k], row[3 * k + 1], row[3 * k + 2]];
+        let (a, b, c) = (v(0), v(1), v(2));
+        let (e1, e2) = (
+            [0, 1, 2].map(|i| b[i] - a[i]),
+            [0, 1, 2].map(|i| c[i] - a[i]),
+        );
+        let cross = [
+            e1[1] * e2[2] - e1[2] * e2[1],
+            e1[2] * e2[0] - e1[0] * e2[2],
+            e1[0] * e2[1] - e1[1] * e2[0],
+        ];
+        (0..3).map(|i| cross[i] * row[9 + i]).sum()
+    }
+
+    #[test]
+    fn mirrored_views_are_the_second_half_and_keep_the_winding() {
+        let b = crate::bundle::tests::strip_bundle();
+        let d = b.feature_dim();
+        let views = Views {
+            headings: 2,
+            sign_flips: 1,
+            mirror: true,
+        };
+        assert_eq!(views.count(), 4);
+        let (plain, turned) = (views.view(&b, 0), views.view(&b, 1));
+        assert_eq!(plain.features, b.features);
+        let (mirrored, mirrored_turned) = (views.view(&b, 2), views.view(&b, 3));
+        let mut twice = mirrored.clone();
+        crate::augment::mirror(&mut twice);
+        assert_eq!(
+            twice.features, b.features,
+            "mirroring twice is the identity"
+        );
+        let f = b.meta.num_faces.min(b.n);
+        for i in 0..f {
+            let r = i * d..(i + 1) * d;
+            let (old, m) = (&b.features[r.clone()], &mirrored.features[r.clone()]);
+            // x negated, v1 and v2 swapped, y and z kept, the columns after the normal kept.
+            assert_eq!(
+                (m[0], m[3], m[6], m[9]),
+                (-old[0], -old[6], -old[3], -old[9])
+            );
+            assert_eq!((m[1], m[4], m[7], m[10]), (old[1], old[7], old[4], old[10]));
+            assert_eq!(m[12..], old[12..]);
+            let w = winding(old);
+            assert!(w != 0.0 && w.signum() == winding(m).signum(), "face {i}");
+            // The turned copy mirrored: 180 degrees about y then x -> -x is z -> -z.
+            let (t, mt) = (&turned.features[r.clone()], &mirrored_turned.features[r]);
+            assert!((mt[0] + t[0]).abs() < 1e-6 && (mt[9] + t[9]).abs() < 1e-6);
+        }
     }
 }

@@ -457,6 +457,32 @@ fn eval_sign_flips_average_flipped_passes() {
     }
 }
 
+/// `met eval --mirror` averages each mesh with its mirror image: the vases model, trained on
+/// unmirrored vases, scores about as well (a mirrored vase is a vase), though not with the same
+/// probabilities (the flag takes effect); `--mirror false` is the mesh as given.
+#[test]
+fn eval_mirror_averages_the_mirror_image() {
+    let tmp = tempfile::tempdir().unwrap();
+    let data = prep("coseg_vases", tmp.path());
+    let d = data.to_str().unwrap();
+    let eval = |extra: &[&str]| -> (f64, f64) {
+        let mut args = vec!["eval", "--model", "vases", "--data", d];
+        args.extend_from_slice(extra);
+        let r: serde_json::Value = serde_json::from_str(&ok(&args)).unwrap();
+        (
+            r["area_accuracy"].as_f64().unwrap(),
+            r["loss"].as_f64().unwrap(),
+        )
+    };
+    let (plain, mirrored) = (eval(&[]), eval(&["--mirror"]));
+    assert!(
+        (plain.0 - mirrored.0).abs() < 0.02,
+        "as given {plain:?}, mirrored {mirrored:?}"
+    );
+    assert_ne!(plain.1, mirrored.1, "--mirror changed nothing");
+    assert_eq!(eval(&["--mirror", "false"]), plain);
+}
+
 /// `met eval --smooth`: the aliens model's default (64 steps, crease 0.1) labels the fixture
 /// meshes otherwise than `--smooth 0`, each within a few points; bad values are refused in one
 /// line.
