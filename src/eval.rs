@@ -70,8 +70,14 @@ pub struct EvalArgs {
     pub sign_flips: Option<usize>,
     /// Also label each view mirrored (x -> -x; a mirror image holds the same parts) and
     /// average over both: twice the forward passes. [default: the built-in model's, else
-    /// false]
-    #[arg(long, num_args = 0..=1, default_missing_value = "true", value_name = "BOOL")]
+    /// false; `--mirror=false` turns a default off]
+    #[arg(
+        long,
+        num_args = 0..=1,
+        require_equals = true,
+        default_missing_value = "true",
+        value_name = "BOOL"
+    )]
     pub mirror: Option<bool>,
     #[command(flatten)]
     pub smoothing: crate::smooth::SmoothArgs,

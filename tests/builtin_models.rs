@@ -459,7 +459,8 @@ fn eval_sign_flips_average_flipped_passes() {
 
 /// `met eval --mirror` averages each mesh with its mirror image: the vases model, trained on
 /// unmirrored vases, scores about as well (a mirrored vase is a vase), though not with the same
-/// probabilities (the flag takes effect); `--mirror false` is the mesh as given.
+/// probabilities (the flag takes effect); `--mirror=false` is the mesh as given; `met predict
+/// --mirror MESH` reads MESH as the mesh.
 #[test]
 fn eval_mirror_averages_the_mirror_image() {
     let tmp = tempfile::tempdir().unwrap();
@@ -480,7 +481,12 @@ fn eval_mirror_averages_the_mirror_image() {
         "as given {plain:?}, mirrored {mirrored:?}"
     );
     assert_ne!(plain.1, mirrored.1, "--mirror changed nothing");
-    assert_eq!(eval(&["--mirror", "false"]), plain);
+    assert_eq!(eval(&["--mirror=false"]), plain);
+    // A bare --mirror takes no value: the mesh after it is the mesh.
+    let mesh = root().join("fixtures/meshcnn/coseg_vases/test/0014.obj");
+    let out = tmp.path().join("labels.json");
+    let (mesh, out) = (mesh.to_str().unwrap(), out.to_str().unwrap());
+    ok(&["predict", "--mirror", mesh, "-o", out, "--model", "vases"]);
 }
 
 /// `met eval --smooth`: the aliens model's default (64 steps, crease 0.1) labels the fixture
