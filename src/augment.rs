@@ -281,16 +281,15 @@ pub fn flip_eigenvectors(bundle: &mut Bundle, signs: &[f32]) {
 /// clockwise about the mirrored normal: the mesh's mirror image, as a file of it would be
 /// prepared. The Laplacian eigenvectors and the signature, intrinsic, are left as they are.
 pub fn mirror(bundle: &mut Bundle) {
+    let e = bundle.meta.eigenvectors;
+    let reflection = [[-1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+    transform(bundle, &reflection, 1.0, [0.0; 3], &vec![1.0; e]);
     let d = bundle.feature_dim();
     let f = bundle.meta.num_faces.min(bundle.n);
     for row in bundle.features.chunks_exact_mut(d).take(f) {
-        for x in [0, 3, 6, 9] {
-            row[x] = -row[x];
-        }
         // (v0, v1, v2) -> (v0, v2, v1)
-        for k in 0..3 {
-            row.swap(3 + k, 6 + k);
-        }
+        let (v1, v2) = row[3..9].split_at_mut(3);
+        v1.swap_with_slice(v2);
     }
 }
 
@@ -301,7 +300,8 @@ pub fn turned(bundle: &Bundle, rot: &[[f32; 3]; 3]) -> Bundle {
     b
 }
 
-/// v -> scale * rot v + shift for every vertex, n -> rot n, eigenvector column j times signs[j]
+/// v -> scale * rot v + shift for every vertex, n -> rot n (`rot` a rotation, or a reflection for
+/// [`mirror`]), eigenvector column j times signs[j]
 /// (`signs`: [E]; the columns after them are left as they are).
 fn transform(bundle: &mut Bundle, rot: &[[f32; 3]; 3], scale: f32, shift: [f32; 3], signs: &[f32]) {
     let d = bundle.feature_dim();

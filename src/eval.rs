@@ -57,28 +57,8 @@ pub struct EvalArgs {
     /// Seed of the --turn angles (mesh i of the split gets the i-th angle).
     #[arg(long, default_value_t = 0)]
     pub turn_seed: u64,
-    /// Label each mesh as the mean of the model's class probabilities over this many headings
-    /// about the up axis (0, 360/K, 2 x 360/K, ... degrees): K forward passes per mesh.
-    /// [default: the built-in model's (4 for human), else 1]
-    #[arg(long, value_name = "K")]
-    pub headings: Option<usize>,
-    /// Label each mesh as the mean of the class probabilities over K sign patterns of its
-    /// Laplacian eigenvectors, whose signs are arbitrary: as given, all negated, then random
-    /// patterns and their negations; K forward passes per heading.
-    /// [default: the built-in model's (see `met models`), else 1]
-    #[arg(long, value_name = "K")]
-    pub sign_flips: Option<usize>,
-    /// Also label each view mirrored (x -> -x; a mirror image holds the same parts) and
-    /// average over both: twice the forward passes. [default: the built-in model's, else
-    /// false; `--mirror=false` turns a default off]
-    #[arg(
-        long,
-        num_args = 0..=1,
-        require_equals = true,
-        default_missing_value = "true",
-        value_name = "BOOL"
-    )]
-    pub mirror: Option<bool>,
+    #[command(flatten)]
+    pub views: crate::views::ViewArgs,
     #[command(flatten)]
     pub smoothing: crate::smooth::SmoothArgs,
     /// Also draw the confusion matrix (rows: truth, columns: predicted) as a PNG (or .svg).
@@ -139,9 +119,7 @@ pub fn evaluate(args: &EvalArgs) -> Result<EvalReport> {
         return Err(Error::invalid("--batch-size must be at least 1"));
     }
     let usage = crate::builtin::default_usage(&args.model);
-    let views = usage
-        .views
-        .with_flags(args.headings, args.sign_flips, args.mirror)?;
+    let views = usage.views.with_flags(&args.views)?;
     let smooth = usage.smooth.with_flags(&args.smoothing)?;
     let device = args.device.device()?;
     let workers = Workers::new(args.jobs, &device)?;

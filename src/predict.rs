@@ -48,29 +48,8 @@ pub struct PredictArgs {
     /// the built-in model's (shares for human), else confidence]
     #[arg(long, value_enum)]
     pub up_score: Option<crate::orient::UpScore>,
-    /// Label the mesh with the mean of the model's class probabilities over this many
-    /// headings about the up axis (0, 360/K, ... degrees; K forward passes): labels that do
-    /// not depend on which way the mesh faces. [default: the built-in model's (4 for human),
-    /// else 1]
-    #[arg(long, value_name = "K")]
-    pub headings: Option<usize>,
-    /// Label the mesh with the mean of the class probabilities over K sign patterns of its
-    /// Laplacian eigenvectors, whose signs are arbitrary (as given, all negated, then random
-    /// patterns and their negations; K forward passes per heading). [default: the built-in
-    /// model's (see `met models`), else 1]
-    #[arg(long, value_name = "K")]
-    pub sign_flips: Option<usize>,
-    /// Also label each view mirrored (x -> -x; a mirror image holds the same parts) and
-    /// average over both: twice the forward passes. [default: the built-in model's, else
-    /// false; `--mirror=false` turns a default off]
-    #[arg(
-        long,
-        num_args = 0..=1,
-        require_equals = true,
-        default_missing_value = "true",
-        value_name = "BOOL"
-    )]
-    pub mirror: Option<bool>,
+    #[command(flatten)]
+    pub views: crate::views::ViewArgs,
     #[command(flatten)]
     pub smoothing: crate::smooth::SmoothArgs,
     /// One mesh: where to write labels.json (one 0-based label per input face, the class
@@ -170,9 +149,7 @@ impl Predictor {
     pub fn new(args: &PredictArgs) -> Result<Self> {
         let device = args.device.device()?;
         let usage = crate::builtin::default_usage(&args.model);
-        let views = usage
-            .views
-            .with_flags(args.headings, args.sign_flips, args.mirror)?;
+        let views = usage.views.with_flags(&args.views)?;
         let smooth = usage.smooth.with_flags(&args.smoothing)?;
         let loaded = crate::builtin::load_model(&args.model, &device)?;
         let up_score = args.up_score.unwrap_or(usage.up_score);

@@ -25,6 +25,34 @@ pub struct Views {
     pub mirror: bool,
 }
 
+/// The view flags of `met eval` and `met predict`; each left out takes the model's default.
+#[derive(Debug, Clone, Default, clap::Args)]
+pub struct ViewArgs {
+    /// Label each mesh with the mean of the model's class probabilities over this many
+    /// headings about the up axis (0, 360/K, 2 x 360/K, ... degrees; K forward passes): labels
+    /// that do not depend on which way the mesh faces. [default: the built-in model's (4 for
+    /// human), else 1]
+    #[arg(long, value_name = "K")]
+    pub headings: Option<usize>,
+    /// Label each mesh with the mean of the class probabilities over K sign patterns of its
+    /// Laplacian eigenvectors, whose signs are arbitrary (as given, all negated, then random
+    /// patterns and their negations; K forward passes per heading). [default: the built-in
+    /// model's (see `met models`), else 1]
+    #[arg(long, value_name = "K")]
+    pub sign_flips: Option<usize>,
+    /// Also label each view mirrored (x -> -x; a mirror image holds the same parts) and
+    /// average over both: twice the forward passes. [default: the built-in model's, else
+    /// false; `--mirror=false` turns a default off]
+    #[arg(
+        long,
+        num_args = 0..=1,
+        require_equals = true,
+        default_missing_value = "true",
+        value_name = "BOOL"
+    )]
+    pub mirror: Option<bool>,
+}
+
 impl Default for Views {
     /// The mesh as given: one forward pass.
     fn default() -> Self {
@@ -52,16 +80,11 @@ impl Views {
 
     /// These views with the flags given (`--headings`, `--sign-flips`, `--mirror`) in place of
     /// their own, checked.
-    pub fn with_flags(
-        self,
-        headings: Option<usize>,
-        sign_flips: Option<usize>,
-        mirror: Option<bool>,
-    ) -> Result<Self> {
+    pub fn with_flags(self, flags: &ViewArgs) -> Result<Self> {
         let views = Self {
-            headings: headings.unwrap_or(self.headings),
-            sign_flips: sign_flips.unwrap_or(self.sign_flips),
-            mirror: mirror.unwrap_or(self.mirror),
+            headings: flags.headings.unwrap_or(self.headings),
+            sign_flips: flags.sign_flips.unwrap_or(self.sign_flips),
+            mirror: flags.mirror.unwrap_or(self.mirror),
         };
         views.check()?;
         Ok(views)

@@ -39,11 +39,25 @@ fn fails_in_one_line(args: &[&str], says: &str) -> String {
     err
 }
 
-/// `met eval --model MODEL --data DATA EXTRA...`: each mesh's (source, area accuracy).
-fn eval_per_mesh(model: &str, data: &str, extra: &[&str]) -> Vec<(String, f64)> {
+/// `met eval --model MODEL --data DATA EXTRA...`: its JSON report.
+fn eval_json(model: &str, data: &str, extra: &[&str]) -> serde_json::Value {
     let mut args = vec!["eval", "--model", model, "--data", data];
     args.extend_from_slice(extra);
-    per_mesh(&serde_json::from_str(&ok(&args)).unwrap())
+    serde_json::from_str(&ok(&args)).unwrap()
+}
+
+/// [`eval_json`]'s each mesh's (source, area accuracy).
+fn eval_per_mesh(model: &str, data: &str, extra: &[&str]) -> Vec<(String, f64)> {
+    per_mesh(&eval_json(model, data, extra))
+}
+
+/// [`eval_json`]'s (area accuracy, loss).
+fn eval_accuracy_and_loss(model: &str, data: &str, extra: &[&str]) -> (f64, f64) {
+    let r = eval_json(model, data, extra);
+    (
+        r["area_accuracy"].as_f64().unwrap(),
+        r["loss"].as_f64().unwrap(),
+    )
 }
 
 fn ok(args: &[&str]) -> String {
@@ -436,15 +450,7 @@ fn eval_sign_flips_average_flipped_passes() {
     let tmp = tempfile::tempdir().unwrap();
     let data = prep("coseg_vases", tmp.path());
     let d = data.to_str().unwrap();
-    let eval = |extra: &[&str]| -> (f64, f64) {
-        let mut args = vec!["eval", "--model", "vases", "--data", d];
-        args.extend_from_slice(extra);
-        let r: serde_json::Value = serde_json::from_str(&ok(&args)).unwrap();
-        (
-            r["area_accuracy"].as_f64().unwrap(),
-            r["loss"].as_f64().unwrap(),
-        )
-    };
+    let eval = |extra: &[&str]| eval_accuracy_and_loss("vases", d, extra);
     let ((one, loss_one), (four, loss_four)) = (eval(&[]), eval(&["--sign-flips", "4"]));
     assert!(
         (one - four).abs() < 0.02,
@@ -466,15 +472,7 @@ fn eval_mirror_averages_the_mirror_image() {
     let tmp = tempfile::tempdir().unwrap();
     let data = prep("coseg_vases", tmp.path());
     let d = data.to_str().unwrap();
-    let eval = |extra: &[&str]| -> (f64, f64) {
-        let mut args = vec!["eval", "--model", "vases", "--data", d];
-        args.extend_from_slice(extra);
-        let r: serde_json::Value = serde_json::from_str(&ok(&args)).unwrap();
-        (
-            r["area_accuracy"].as_f64().unwrap(),
-            r["loss"].as_f64().unwrap(),
-        )
-    };
+    let eval = |extra: &[&str]| eval_accuracy_and_loss("vases", d, extra);
     let (plain, mirrored) = (eval(&[]), eval(&["--mirror"]));
     assert!(
         (plain.0 - mirrored.0).abs() < 0.02,
@@ -672,12 +670,7 @@ fn vases_cut_default_can_be_turned_off_and_bad_weights_are_refused() {
     assert_eq!(cut.len(), 3, "{cut:?}");
     let mean = |s: &[(String, f64)]| s.iter().map(|m| m.1).sum::<f64>() / s.len() as f64;
     assert!(mean(&cut) > mean(&uncut), "cut {cut:?}, none {uncut:?}");
-    let loss = |extra: &[&str]| {
-        let mut args = vec!["eval", "--model", "vases", "--data", d];
-        args.extend_from_slice(extra);
-        let r: serde_json::Value = serde_json::from_str(&ok(&args)).unwrap();
-        r["loss"].as_f64().unwrap()
-    };
+    let loss = |extra: &[&str]| eval_accuracy_and_loss("vases", d, extra).1;
     assert_eq!(loss(&[]), loss(&["--cut", "0"]));
     assert!(ok(&["models"]).contains("--smooth-crease 0.1 --cut 8 --cut-convex 0.2"));
     for w in ["-1", "inf", "1e9"] {
