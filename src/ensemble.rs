@@ -10,8 +10,10 @@
 //! ```
 //! Members are plain model directories inside it (no nesting); they must share classes and
 //! prep settings and take the same bundles, so one prepared mesh runs through all of them.
-//! The one difference allowed is `--hks`: the ensemble is prepared with the most signature
-//! columns any member reads, and a member with fewer reads the columns before them.
+//! The differences allowed are in the columns a member reads: the ensemble is prepared with the
+//! most eigenvectors and signature columns any member reads, and a member prepared with fewer
+//! reads the columns before them (so a member with fewer eigenvectors must read no signature,
+//! whose columns come after the eigenvectors').
 
 use crate::checkpoint::{self, LoadedModel, ModelInfo};
 use crate::error::{Error, Result};
@@ -155,9 +157,11 @@ pub fn combine(members: Vec<LoadedModel>, path: &Path, origin: String) -> Result
 }
 
 /// Give `info` (an ensemble's) the prep settings and `in_dim` of `member` where it reads more
-/// `--hks` columns: the ensemble's bundles carry the most any member reads.
+/// eigenvectors, or as many and more `--hks` columns: the ensemble's bundles carry the most
+/// any member reads.
 pub fn take_widest_prep(info: &mut ModelInfo, member: &ModelInfo) {
-    if member.prep.hks > info.prep.hks {
+    let columns = |p: &crate::prep::PrepSettings| (p.eigenvectors, p.hks);
+    if columns(&member.prep) > columns(&info.prep) {
         info.prep = member.prep;
         info.model.in_dim = member.model.in_dim;
     }
@@ -172,8 +176,10 @@ fn check_compatible(a: &ModelInfo, b: &ModelInfo) -> std::result::Result<(), Str
             a.classes.join(", ")
         ));
     }
-    // A member without a signature runs beside one with it, whatever its basis.
-    let but_hks = |i: &ModelInfo| crate::prep::PrepSettings {
+    // A member without a signature runs beside one with it, whatever its basis, and beside
+    // one with more eigenvectors: it reads the first columns of the other's bundles.
+    let but_columns = |i: &ModelInfo| crate::prep::PrepSettings {
+        eigenvectors: 0,
         hks: 0,
         hks_basis: 0,
         ..i.prep
@@ -181,12 +187,28 @@ fn check_compatible(a: &ModelInfo, b: &ModelInfo) -> std::result::Result<(), Str
     if a.prep.hks > 0 && b.prep.hks > 0 && a.prep.signature_basis() != b.prep.signature_basis() {
         return Err("another --hks-basis (config.json `prep`)".into());
     }
-    if but_hks(a) != but_hks(b) {
+    let (fewer, more) = match a.prep.eigenvectors <= b.prep.eigenvectors {
+        true => (&a.prep, &b.prep),
+        false => (&b.prep, &a.prep),
+    };
+    if fewer.eigenvectors < more.eigenvectors && fewer.hks > 0 {
+        return Err(format!(
+            "{} eigenvectors with a signature against {} (config.json `prep`): only a member \
+             without --hks can read fewer eigenvectors",
+            fewer.eigenvectors, more.eigenvectors
+        ));
+    }
+    if but_columns(a) != but_columns(b) {
         return Err("other prep settings (config.json `prep`)".into());
     }
     let (x, y) = (&a.model, &b.model);
-    // The same columns but for the signature's (in_dim - hks, without underflow).
-    if x.in_dim + b.prep.hks != y.in_dim + a.prep.hks || x.max_clusters != y.max_clusters {
+    // The same columns but for the eigenvectors' and the signature's (in_dim - E - hks,
+    // summed the other way round so that nothing underflows).
+    let (ca, cb) = (
+        a.prep.eigenvectors + a.prep.hks,
+        b.prep.eigenvectors + b.prep.hks,
+    );
+    if x.in_dim + cb != y.in_dim + ca || x.max_clusters != y.max_clusters {
         return Err(format!(
             "in_dim {} and max_clusters {} against {} and {}",
             y.in_dim, y.max_clusters, x.in_dim, x.max_clusters
@@ -333,11 +355,7 @@ mod tests {
             pa, pb,
             "the members must differ for the check to mean anything"
         );
-        for ((e, x), y) in probabilities(&ensemble).iter().zip(&pa).zip(&pb) {
-            for ((e, x), y) in e.iter().zip(x).zip(y) {
-                assert!((e - (x + y) / 2.0).abs() < 1e-6, "{e} vs mean of {x}, {y}");
-            }
-        }
+        assert_mean_of(&probabilities(&ensemble), &pa, &pb);
         // `--up-score shares` weighs the members' mean class shares.
         let shares = ensemble.info.class_area.as_ref().unwrap();
         assert!((shares[0] - 0.55).abs() < 1e-12 && (shares[1] - 0.45).abs() < 1e-12);
@@ -351,9 +369,10 @@ mod tests {
     }
 
     /// A member prepared with `--hks 1` beside one without: the ensemble takes bundles with
-    /// the signature column, and the other member reads the columns before it.
+    /// the signature column, and the other member reads the columns before it; so does a
+    /// member of fewer eigenvectors beside one of more.
     #[test]
-    fn a_member_without_the_signature_columns_reads_the_columns_before_them() {
+    fn a_member_of_fewer_columns_reads_the_columns_before_the_others() {
         let tmp = tempfile::tempdir().unwrap();
         let (a, b, out) = (
             tmp.path().join("a"),
@@ -393,23 +412,39 @@ mod tests {
             .collect();
         let pa = probabilities_on(&checkpoint::load(&a, &dev).unwrap(), &plain);
         let pb = probabilities_on(&checkpoint::load(&b, &dev).unwrap(), &signed);
-        for ((e, x), y) in probabilities_on(&ensemble, &signed)
-            .iter()
-            .zip(&pa)
-            .zip(&pb)
-        {
-            for ((e, x), y) in e.iter().zip(x).zip(y) {
-                assert!((e - (x + y) / 2.0).abs() < 1e-6, "{e} vs mean of {x}, {y}");
-            }
-        }
-        // Other eigenvectors are still refused.
+        assert_mean_of(&probabilities_on(&ensemble, &signed), &pa, &pb);
+        // A member of more eigenvectors: the one of fewer, without a signature, reads the
+        // first of them; with a signature it cannot (its columns follow its eigenvectors).
         let c = tmp.path().join("c");
-        let other = PrepSettings {
+        let more = PrepSettings {
             eigenvectors: 3,
             ..prep
         };
-        prep_model_dir(&c, other, 0.0);
-        let e = write(&[a.clone(), c], &tmp.path().join("ens2"))
+        prep_model_dir(&c, more, 0.2);
+        let wider = load_written(&[a.clone(), c.clone()], &tmp.path().join("ens2"));
+        assert_eq!((wider.info.prep, wider.info.model.in_dim), (more, 15));
+        // The strip with a third eigenvector (the signature's values will do).
+        let mut three = signed.clone();
+        (three.meta.eigenvectors, three.meta.hks) = (3, 0);
+        let pc = probabilities_on(&checkpoint::load(&c, &dev).unwrap(), &three);
+        assert_mean_of(&probabilities_on(&wider, &three), &pa, &pc);
+        let e = write(&[b.clone(), c], &tmp.path().join("ens2b"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("2 eigenvectors with a signature against 3"),
+            "{e}"
+        );
+        let other_lambda = tmp.path().join("l");
+        prep_model_dir(
+            &other_lambda,
+            PrepSettings {
+                lambda: 4.0,
+                ..prep
+            },
+            0.0,
+        );
+        let e = write(&[a.clone(), other_lambda], &tmp.path().join("ens2c"))
             .unwrap_err()
             .to_string();
         assert!(e.contains("other prep settings"), "{e}");
@@ -435,6 +470,15 @@ mod tests {
         let f = tmp.path().join("f");
         prep_model_dir(&f, spelled, 0.3);
         write(&[b, f], &tmp.path().join("ens5")).unwrap();
+    }
+
+    /// Each of `mean`'s probabilities is the mean of `x`'s and `y`'s.
+    fn assert_mean_of(mean: &[Vec<f32>], x: &[Vec<f32>], y: &[Vec<f32>]) {
+        for ((e, x), y) in mean.iter().zip(x).zip(y) {
+            for ((e, x), y) in e.iter().zip(x).zip(y) {
+                assert!((e - (x + y) / 2.0).abs() < 1e-6, "{e} vs mean of {x}, {y}");
+            }
+        }
     }
 
     fn load_written(inputs: &[PathBuf], out: &Path) -> LoadedModel {

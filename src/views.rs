@@ -168,8 +168,9 @@ pub fn mean_logits(
     Ok(mean.maximum(1e-30f64)?.log()?)
 }
 
-/// logits: [B, N, C] of one model in eval mode. An ensemble's member prepared without --hks
-/// reads the columns before the signature's (the bundles carry the most any member reads).
+/// logits: [B, N, C] of one model in eval mode. An ensemble's member prepared with fewer
+/// eigenvectors or without --hks reads the first columns (the bundles carry the most any
+/// member reads; ensemble.rs).
 fn member_forward(model: &MeT, input: &Batch, attention: Attention) -> Result<candle_core::Tensor> {
     let width = model.config().in_dim;
     if width == input.features.dim(2)? {
