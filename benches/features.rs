@@ -1,5 +1,6 @@
 //! Per-mesh feature time on one thread: eigen solve (dual graph + Laplacian + sparse
-//! shift-invert eigenpairs), Ward clustering, and the whole `features::compute`, on real meshes
+//! shift-invert eigenpairs), Ward clustering, the whole `features::compute`, and the shape
+//! diameter of `met prep --sdf` (features::sdf, BVH build and 30 rays a face), on real meshes
 //! of ~1000, 1500 and 2560 faces. Run: `cargo bench --bench features`.
 //!
 //! Python baseline for the same job (scipy `eigsh` shift-invert + scikit-learn Ward), measured
@@ -118,11 +119,12 @@ fn main() {
         "features benchmark: one thread; per mesh the median (min) of {reps} runs, then the median over meshes"
     );
     println!(
-        "{:<62} {:>6} {:>16} {:>16} {:>16}",
-        "meshes", "faces", "eigen ms", "ward ms", "total ms"
+        "{:<62} {:>6} {:>16} {:>16} {:>16} {:>16}",
+        "meshes", "faces", "eigen ms", "ward ms", "total ms", "sdf ms"
     );
     for (label, files) in groups {
-        let (mut eig, mut ward, mut total, mut faces) = (vec![], vec![], vec![], 0);
+        let (mut eig, mut ward, mut total, mut sdf, mut faces) =
+            (vec![], vec![], vec![], vec![], 0);
         for file in &files {
             let mesh = read_mesh(file);
             faces = mesh.faces.len();
@@ -140,14 +142,19 @@ fn main() {
                 features::ward::ward_labels(&rows, width, &feats.neighbors, feats.num_clusters)
             }));
             total.push(time(reps, || features::compute(&mesh, &settings).unwrap()));
+            let (area, normal) = features::dual_graph::face_geometry(&feats.vertices, &mesh.faces);
+            sdf.push(time(reps / 5, || {
+                features::sdf::shape_diameter(&feats.vertices, &mesh.faces, &normal, &area)
+            }));
         }
         println!(
-            "{:<62} {:>6} {:>16} {:>16} {:>16}",
+            "{:<62} {:>6} {:>16} {:>16} {:>16} {:>16}",
             label,
             faces,
             summary(&eig),
             summary(&ward),
-            summary(&total)
+            summary(&total),
+            summary(&sdf)
         );
     }
 }

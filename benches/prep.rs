@@ -45,6 +45,7 @@ fn main() {
             lambda: 8.0,
             hks: 0,
             hks_basis: 0,
+            sdf: false,
             jobs,
             force: true,
         };

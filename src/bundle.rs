@@ -5,7 +5,7 @@
 //! never stored: they are rebuilt from `neighbors`, `cluster` and `valid` when a batch is built.
 
 use crate::error::{Error, Result};
-use crate::limits::{MAX_BUNDLE_BYTES, MAX_CLASSES, MAX_EIGENVECTORS, MAX_FACES, MAX_HKS};
+use crate::limits::{MAX_BUNDLE_BYTES, MAX_CLASSES, MAX_EIGENVECTORS, MAX_FACES, MAX_HKS, MAX_SDF};
 use safetensors::tensor::{Dtype, SafeTensors, TensorView};
 use std::collections::HashMap;
 use std::path::Path;
@@ -32,6 +32,10 @@ pub struct BundleMeta {
     /// when H > 0, so default bundles are as DESIGN.md lists them).
     #[serde(default)]
     pub hks: usize,
+    /// S shape-diameter columns after the signature's (metadata `sdf`, written only when
+    /// S > 0).
+    #[serde(default)]
+    pub sdf: usize,
 }
 
 /// One prepared mesh. Row-major flat buffers; shapes in the field docs.
@@ -42,7 +46,7 @@ pub struct Bundle {
     pub n: usize,
     /// Neighbour table width K (max dual-graph degree, at least 3).
     pub k: usize,
-    /// features: [N, 12 + E + H]  (v1 v2 v3 normal eigvecs hks; zero rows for padding)
+    /// features: [N, 12 + E + H + S]  (v1 v2 v3 normal eigvecs hks sdf; zero rows for padding)
     pub features: Vec<f32>,
     /// neighbors: [N, K]  dual-graph neighbours, -1 padded
     pub neighbors: Vec<i64>,
@@ -61,9 +65,9 @@ pub struct Bundle {
 }
 
 impl Bundle {
-    /// Width of a feature row, 12 + E + H.
+    /// Width of a feature row, 12 + E + H + S.
     pub fn feature_dim(&self) -> usize {
-        crate::features::feature_width(self.meta.eigenvectors, self.meta.hks)
+        crate::features::feature_width(self.meta.eigenvectors, self.meta.hks, self.meta.sdf)
     }
 
     pub fn num_faces(&self) -> usize {
@@ -113,16 +117,17 @@ impl Bundle {
         let (n, k, f) = (self.n, self.k, self.meta.num_faces);
         let (e, nv) = (self.meta.eigenvectors, self.meta.num_vertices);
         // Sizes first, so that no product below can overflow.
-        let h = self.meta.hks;
+        let (h, s) = (self.meta.hks, self.meta.sdf);
         if n > MAX_FACES
             || e > MAX_EIGENVECTORS
             || h > MAX_HKS
+            || s > MAX_SDF
             || nv > 3 * MAX_FACES + 3
             || k > MAX_FACES
         {
             return Err(format!(
-                "N = {n}, K = {k}, E = {e}, H = {h} or {nv} vertices beyond the limits (N, K <= \
-                 {MAX_FACES}, E <= {MAX_EIGENVECTORS}, H <= {MAX_HKS})"
+                "N = {n}, K = {k}, E = {e}, H = {h}, S = {s} or {nv} vertices beyond the limits \
+                 (N, K <= {MAX_FACES}, E <= {MAX_EIGENVECTORS}, H <= {MAX_HKS}, S <= {MAX_SDF})"
             ));
         }
         if f == 0 || f > n {
@@ -252,6 +257,7 @@ impl Bundle {
             .map_err(|e| Error::invalid(format!("bundle serialisation: {e}")))?;
         let m = &self.meta;
         let hks = (m.hks > 0).then(|| ("hks", m.hks.to_string()));
+        let sdf = (m.sdf > 0).then(|| ("sdf", m.sdf.to_string()));
         let meta: HashMap<String, String> = [
             ("format", FORMAT.to_string()),
             ("version", m.version.to_string()),
@@ -265,6 +271,7 @@ impl Bundle {
         ]
         .into_iter()
         .chain(hks)
+        .chain(sdf)
         .map(|(a, b)| (a.to_string(), b))
         .collect();
         safetensors::serialize(views, Some(meta))
@@ -311,6 +318,11 @@ impl Bundle {
             } else {
                 0
             },
+            sdf: if md.contains_key("sdf") {
+                num("sdf")?
+            } else {
+                0
+            },
         };
         if meta.version > VERSION {
             return Err(bad(format!(
@@ -346,11 +358,12 @@ impl Bundle {
         };
         if b.meta.eigenvectors > MAX_EIGENVECTORS
             || b.meta.hks > MAX_HKS
+            || b.meta.sdf > MAX_SDF
             || fs[1] != b.feature_dim()
         {
             return Err(bad(format!(
-                "features have {} columns, metadata says 12 + {} + {}",
-                fs[1], b.meta.eigenvectors, b.meta.hks
+                "features have {} columns, metadata says 12 + {} + {} + {}",
+                fs[1], b.meta.eigenvectors, b.meta.hks, b.meta.sdf
             )));
         }
         b.validate(path)?;
@@ -385,7 +398,7 @@ pub(crate) mod tests {
     /// A two-triangle strip padded to N = 4, two clusters.
     pub fn strip_bundle() -> Bundle {
         let e = 2;
-        let (n, k, d) = (4, 3, crate::features::feature_width(e, 0));
+        let (n, k, d) = (4, 3, crate::features::feature_width(e, 0, 0));
         let mut features = vec![0f32; n * d];
         for (i, x) in features.iter_mut().take(2 * d).enumerate() {
             *x = (i as f32 * 0.37).sin();
@@ -401,6 +414,7 @@ pub(crate) mod tests {
                 eigenvectors: e,
                 lambda: 8.0,
                 hks: 0,
+                sdf: 0,
             },
             n,
             k,
@@ -435,6 +449,21 @@ pub(crate) mod tests {
         let back = Bundle::load(&p).unwrap();
         assert_eq!((back.meta.hks, back.feature_dim()), (3, 17));
         assert_eq!(back, h);
+        // And a shape-diameter column: metadata `sdf`, one more; a count beyond the limit is
+        // refused before the columns are read.
+        h.meta.sdf = 1;
+        h.features = (0..h.n * h.feature_dim())
+            .map(|i| if i < 2 * h.feature_dim() { 0.25 } else { 0.0 })
+            .collect();
+        h.save(&p).unwrap();
+        let back = Bundle::load(&p).unwrap();
+        assert_eq!((back.meta.sdf, back.feature_dim()), (1, 18));
+        assert_eq!(back, h);
+        let mut bytes = h.to_bytes().unwrap();
+        let at = bytes.windows(8).position(|w| w == b"\"sdf\":\"1").unwrap();
+        bytes[at + 7] = b'2';
+        let e = Bundle::from_bytes(&bytes, &p).unwrap_err().to_string();
+        assert!(e.contains("12 + 2 + 3 + 2"), "{e}");
     }
 
     #[test]

@@ -92,11 +92,18 @@ impl ModelInfo {
     pub fn check_fits(&self, bundle: &Bundle, path: &Path) -> Result<()> {
         let cfg = &self.model;
         let bad = |msg: String| Err(Error::input(path, msg));
-        if bundle.feature_dim() != cfg.in_dim {
+        let m = &bundle.meta;
+        let p = &self.prep;
+        // The same width can hold other columns (16 eigenvectors and 16 signature entries
+        // against 32 eigenvectors): the layout must be the model's too.
+        if bundle.feature_dim() != cfg.in_dim
+            || (m.eigenvectors, m.hks, m.sdf) != (p.eigenvectors, p.hks, p.sdf)
+        {
             return bad(format!(
-                "bundle has 12 + {} + {} feature columns but the model expects in_dim {} \
-                 (prepared with different --eigenvectors or --hks?)",
-                bundle.meta.eigenvectors, bundle.meta.hks, cfg.in_dim
+                "bundle has 12 + {} + {} + {} feature columns (eigenvectors, signature, shape \
+                 diameter) but the model reads 12 + {} + {} + {} (in_dim {}; prepare the data \
+                 again with the model's --eigenvectors, --hks and --sdf)",
+                m.eigenvectors, m.hks, m.sdf, p.eigenvectors, p.hks, p.sdf, cfg.in_dim
             ));
         }
         // Clusters of another lambda are other cluster ids for the same faces: the model would
@@ -668,7 +675,10 @@ mod tests {
         cfg.layers = 1;
         ModelInfo::new(
             cfg,
-            PrepSettings::default(),
+            PrepSettings {
+                eigenvectors: 2,
+                ..PrepSettings::default()
+            },
             vec!["a".into(), "b".into()],
             Attention::Dense,
         )
@@ -737,6 +747,18 @@ mod tests {
             e.contains("x.safetensors") && e.contains("in_dim 28"),
             "{e}"
         );
+        // The same width of other columns: one eigenvector and a signature column for two
+        // eigenvectors, or the last column as a shape diameter.
+        let mut i = info();
+        (i.prep.eigenvectors, i.prep.hks) = (1, 1);
+        let e = i.check_fits(&b, p).unwrap_err().to_string();
+        assert!(
+            e.contains("12 + 2 + 0 + 0") && e.contains("12 + 1 + 1 + 0"),
+            "{e}"
+        );
+        (i.prep.hks, i.prep.sdf) = (0, 1);
+        let e = i.check_fits(&b, p).unwrap_err().to_string();
+        assert!(e.contains("reads 12 + 1 + 0 + 1 (in_dim 14"), "{e}");
         let mut i = info();
         i.prep.lambda = b.meta.lambda * 2.0;
         let e = i.check_fits(&b, p).unwrap_err().to_string();

@@ -11,9 +11,10 @@
 //! Members are plain model directories inside it (no nesting); they must share classes and
 //! prep settings and take the same bundles, so one prepared mesh runs through all of them.
 //! The differences allowed are in the columns a member reads: the ensemble is prepared with the
-//! most eigenvectors and signature columns any member reads, and a member prepared with fewer
-//! reads the columns before them (so a member with fewer eigenvectors must read no signature,
-//! whose columns come after the eigenvectors').
+//! most eigenvectors, signature and shape-diameter columns any member reads, and a member
+//! prepared with fewer reads the first columns of its bundles. So its columns must be the first
+//! of the widest member's: one with fewer eigenvectors reads no signature and no diameter, one
+//! with fewer signature columns no diameter.
 
 use crate::checkpoint::{self, LoadedModel, ModelInfo};
 use crate::error::{Error, Result};
@@ -156,11 +157,15 @@ pub fn combine(members: Vec<LoadedModel>, path: &Path, origin: String) -> Result
     })
 }
 
+/// The feature columns a model reads after the first 12: eigenvectors, signature, diameter.
+fn columns(p: &crate::prep::PrepSettings) -> [usize; 3] {
+    [p.eigenvectors, p.hks, p.sdf]
+}
+
 /// Give `info` (an ensemble's) the prep settings and `in_dim` of `member` where it reads more
-/// eigenvectors, or as many and more `--hks` columns: the ensemble's bundles carry the most
-/// any member reads.
+/// columns (compared in their order: eigenvectors, then signature, then diameter): the
+/// ensemble's bundles carry the most any member reads.
 pub fn take_widest_prep(info: &mut ModelInfo, member: &ModelInfo) {
-    let columns = |p: &crate::prep::PrepSettings| (p.eigenvectors, p.hks);
     if columns(&member.prep) > columns(&info.prep) {
         info.prep = member.prep;
         info.model.in_dim = member.model.in_dim;
@@ -177,37 +182,38 @@ fn check_compatible(a: &ModelInfo, b: &ModelInfo) -> std::result::Result<(), Str
         ));
     }
     // A member without a signature runs beside one with it, whatever its basis, and beside
-    // one with more eigenvectors: it reads the first columns of the other's bundles.
+    // one with more columns: it reads the first columns of the other's bundles.
     let but_columns = |i: &ModelInfo| crate::prep::PrepSettings {
         eigenvectors: 0,
         hks: 0,
         hks_basis: 0,
+        sdf: 0,
         ..i.prep
     };
     if a.prep.hks > 0 && b.prep.hks > 0 && a.prep.signature_basis() != b.prep.signature_basis() {
         return Err("another --hks-basis (config.json `prep`)".into());
     }
-    let (fewer, more) = match a.prep.eigenvectors <= b.prep.eigenvectors {
-        true => (&a.prep, &b.prep),
-        false => (&b.prep, &a.prep),
+    let (narrow, wide) = match columns(&a.prep) <= columns(&b.prep) {
+        true => (columns(&a.prep), columns(&b.prep)),
+        false => (columns(&b.prep), columns(&a.prep)),
     };
-    if fewer.eigenvectors < more.eigenvectors && fewer.hks > 0 {
+    if !is_first_of(narrow, wide) {
+        let [e, h, s] = narrow;
+        let [we, wh, ws] = wide;
         return Err(format!(
-            "{} eigenvectors with a signature against {} (config.json `prep`): only a member \
-             without --hks can read fewer eigenvectors",
-            fewer.eigenvectors, more.eigenvectors
+            "columns 12 + {e} + {h} + {s} (eigenvectors, signature, shape diameter) are not the \
+             first of 12 + {we} + {wh} + {ws} (config.json `prep`): a member with fewer \
+             eigenvectors reads no signature or diameter, one with fewer signature columns no \
+             diameter"
         ));
     }
     if but_columns(a) != but_columns(b) {
         return Err("other prep settings (config.json `prep`)".into());
     }
     let (x, y) = (&a.model, &b.model);
-    // The same columns but for the eigenvectors' and the signature's (in_dim - E - hks,
-    // summed the other way round so that nothing underflows).
-    let (ca, cb) = (
-        a.prep.eigenvectors + a.prep.hks,
-        b.prep.eigenvectors + b.prep.hks,
-    );
+    // The same columns but for the eigenvectors', the signature's and the diameter's
+    // (in_dim - E - H - S, summed the other way round so that nothing underflows).
+    let (ca, cb): (usize, usize) = (columns(&a.prep).iter().sum(), columns(&b.prep).iter().sum());
     if x.in_dim + cb != y.in_dim + ca || x.max_clusters != y.max_clusters {
         return Err(format!(
             "in_dim {} and max_clusters {} against {} and {}",
@@ -215,6 +221,15 @@ fn check_compatible(a: &ModelInfo, b: &ModelInfo) -> std::result::Result<(), Str
         ));
     }
     Ok(())
+}
+
+/// Whether columns `narrow` (eigenvectors, signature, diameter) are the first of `wide`'s:
+/// equal up to the first kind it has fewer of, and none of any kind after that.
+fn is_first_of(narrow: [usize; 3], wide: [usize; 3]) -> bool {
+    match (0..3).find(|&k| narrow[k] != wide[k]) {
+        None => true,
+        Some(k) => narrow[k] < wide[k] && narrow[k + 1..].iter().all(|&c| c == 0),
+    }
 }
 
 /// Write ensemble directory `out` from the model directories (or run folders) `inputs`:
@@ -299,7 +314,7 @@ mod tests {
     /// A one-layer model directory at `dir` with classes x and y, prepared with `prep` (its
     /// in_dim follows), its weights the init plus `offset`.
     fn prep_model_dir(dir: &Path, prep: PrepSettings, offset: f64) {
-        let width = crate::features::feature_width(prep.eigenvectors, prep.hks);
+        let width = crate::features::feature_width(prep.eigenvectors, prep.hks, prep.sdf);
         let mut info = ModelInfo::new(
             Config::small(width, 2),
             prep,
@@ -432,7 +447,7 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(
-            e.contains("2 eigenvectors with a signature against 3"),
+            e.contains("12 + 2 + 1 + 0") && e.contains("not the first of 12 + 3 + 0 + 0"),
             "{e}"
         );
         let other_lambda = tmp.path().join("l");
@@ -469,7 +484,23 @@ mod tests {
         };
         let f = tmp.path().join("f");
         prep_model_dir(&f, spelled, 0.3);
-        write(&[b, f], &tmp.path().join("ens5")).unwrap();
+        write(&[b.clone(), f], &tmp.path().join("ens5")).unwrap();
+        // A shape-diameter column after the signature: a member with the signature alone
+        // reads the columns before it, one with the diameter alone cannot.
+        let with_sdf = PrepSettings { sdf: 1, ..with_hks };
+        let g = tmp.path().join("g");
+        prep_model_dir(&g, with_sdf, 0.4);
+        let both = load_written(&[b, g.clone()], &tmp.path().join("ens6"));
+        assert_eq!((both.info.prep, both.info.model.in_dim), (with_sdf, 16));
+        let sdf_alone = tmp.path().join("s");
+        prep_model_dir(&sdf_alone, PrepSettings { sdf: 1, ..prep }, 0.0);
+        let e = write(&[g, sdf_alone], &tmp.path().join("ens7"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("12 + 2 + 0 + 1") && e.contains("first of 12 + 2 + 1 + 1"),
+            "{e}"
+        );
     }
 
     /// Each of `mean`'s probabilities is the mean of `x`'s and `y`'s.

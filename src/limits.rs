@@ -18,6 +18,8 @@ pub const MAX_VERTICES: usize = 1 << 18;
 pub const MAX_EIGENVECTORS: usize = 256;
 /// Largest `--hks` (H).
 pub const MAX_HKS: usize = 64;
+/// Most shape-diameter columns (S; `--sdf` gives one).
+pub const MAX_SDF: usize = 1;
 /// Most `--jobs` worker threads.
 pub const MAX_JOBS: usize = 1024;
 

@@ -751,6 +751,51 @@ fn eval_refuses_data_of_another_signature_basis() {
     assert!(err.contains("manifest.json"), "{err}");
 }
 
+/// `met prep --sdf` writes one shape-diameter column after the eigenvectors (bundle metadata
+/// `sdf`); a model that does not read it refuses the data, naming both layouts.
+#[test]
+fn prep_sdf_appends_the_shape_diameter_and_eval_names_the_layout() {
+    let tmp = tempfile::tempdir().unwrap();
+    let src = root().join("fixtures/meshcnn/coseg_chairs");
+    let out = tmp.path().join("chairs_sdf");
+    let (src, out) = (src.to_str().unwrap(), out.to_str().unwrap());
+    ok(&["prep", src, "-o", out, "--sdf"]);
+    let b = met::bundle::Bundle::load(&Path::new(out).join("test/0014.safetensors")).unwrap();
+    let d = b.feature_dim();
+    assert_eq!((b.meta.sdf, d), (1, 12 + 16 + 1));
+    let vertices: Vec<[f64; 3]> = b
+        .vertices
+        .chunks_exact(3)
+        .map(|v| [0, 1, 2].map(|a| f64::from(v[a])))
+        .collect();
+    let faces: Vec<[u32; 3]> = b
+        .faces
+        .chunks_exact(3)
+        .map(|f| [0, 1, 2].map(|a| f[a] as u32))
+        .collect();
+    let (area, normal) = met::features::dual_graph::face_geometry(&vertices, &faces);
+    let want = met::features::sdf::shape_diameter(&vertices, &faces, &normal, &area);
+    let column: Vec<f32> = (0..faces.len())
+        .map(|i| b.features[i * d + d - 1])
+        .collect();
+    let off = column
+        .iter()
+        .zip(&want)
+        .filter(|(c, w)| (**c as f64 - **w).abs() > 1e-3)
+        .count();
+    // The bundle's vertices are the f64 ones rounded to f32: a ray grazing an edge may land
+    // on the other side of it, so allow a few faces.
+    assert!(
+        off * 100 <= faces.len(),
+        "{off} of {} faces differ",
+        faces.len()
+    );
+    fails_in_one_line(
+        &["eval", "--data", out, "--model", "chairs", "--split", "test"],
+        "bundle has 12 + 16 + 0 + 1 feature columns (eigenvectors, signature, shape diameter) but the model reads 12 + 16 + 0 + 0",
+    );
+}
+
 #[test]
 fn unknown_model_name_lists_the_builtins() {
     let tmp = tempfile::tempdir().unwrap();

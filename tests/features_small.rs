@@ -123,6 +123,7 @@ fn strip_has_path_spectrum() {
             lambda: 8.0,
             hks: 0,
             hks_basis: 0,
+            sdf: 0,
         },
     );
     let want: Vec<Vec<u32>> = vec![
@@ -150,6 +151,7 @@ fn strip_has_path_spectrum() {
             lambda: 2.0,
             hks: 0,
             hks_basis: 0,
+            sdf: 0,
         },
     );
     assert_eq!(f.num_clusters, 4);
@@ -169,6 +171,7 @@ fn cube_is_one_component_of_degree_three() {
             lambda: 2.0,
             hks: 0,
             hks_basis: 0,
+            sdf: 0,
         },
     );
     assert_eq!(f.num_components, 1);
@@ -292,6 +295,7 @@ fn bad_input_is_an_error_not_a_panic() {
         lambda: 0.0,
         hks: 0,
         hks_basis: 0,
+        sdf: 0,
     };
     assert!(features::compute(&mesh(&tri, &[[0, 1, 2]]), &bad_lambda).is_err());
     // a degenerate (zero-area) face is not an error, and gives no NaN
@@ -442,13 +446,14 @@ fn heat_kernel_signature_columns_follow_the_rows_and_ignore_bending() {
         lambda: 4.0,
         hks: 0,
         hks_basis: 0,
+        sdf: 0,
     };
     let with = FeatureSettings { hks: h, ..plain };
     let flat = grid(8, 3, false);
     let a = features::compute(&flat, &plain).unwrap();
     let b = features::compute(&flat, &with).unwrap();
     let (wa, wb) = (12 + e, 12 + e + h);
-    assert_eq!(features::feature_width(e, h), wb);
+    assert_eq!(features::feature_width(e, h, 0), wb);
     let f = flat.faces.len();
     assert_eq!(b.features.len(), f * wb);
     assert_eq!(a.cluster, b.cluster);
@@ -508,4 +513,59 @@ fn heat_kernel_signature_columns_follow_the_rows_and_ignore_bending() {
             b.features[i * wb + wa..(i + 1) * wb]
         );
     }
+}
+
+/// A closed box of `size` about the origin, two outward triangles a side.
+fn closed_box(size: [f64; 3]) -> Mesh {
+    let v: Vec<[f64; 3]> = (0..8)
+        .map(|i| std::array::from_fn(|a| size[a] * ((i >> a & 1) as f64 - 0.5)))
+        .collect();
+    let sides = [
+        [0, 2, 3, 1],
+        [4, 5, 7, 6],
+        [0, 1, 5, 4],
+        [2, 6, 7, 3],
+        [0, 4, 6, 2],
+        [1, 3, 7, 5],
+    ];
+    let faces: Vec<[u32; 3]> = sides
+        .iter()
+        .flat_map(|&[a, b, c, d]| [[a, b, c], [a, c, d]])
+        .collect();
+    mesh(&v, &faces)
+}
+
+/// --sdf appends one column after the signature's and changes nothing before it (nor the
+/// clusters): each face's shape diameter over the standardised mesh, area-weighted mean 1.
+#[test]
+fn shape_diameter_column_follows_the_signature() {
+    let with_hks = FeatureSettings {
+        eigenvectors: 4,
+        lambda: 4.0,
+        hks: 2,
+        hks_basis: 0,
+        sdf: 0,
+    };
+    let with_sdf = FeatureSettings { sdf: 1, ..with_hks };
+    let slab = closed_box([2.0, 0.4, 1.0]);
+    let a = features::compute(&slab, &with_hks).unwrap();
+    let b = features::compute(&slab, &with_sdf).unwrap();
+    let (wa, wb) = (12 + 4 + 2, features::feature_width(4, 2, 1));
+    assert_eq!(wb, wa + 1);
+    let f = slab.faces.len();
+    assert_eq!((b.features.len(), &b.cluster), (f * wb, &a.cluster));
+    let (area, normal) = features::dual_graph::face_geometry(&b.vertices, &slab.faces);
+    let want = features::sdf::shape_diameter(&b.vertices, &slab.faces, &normal, &area);
+    for (i, &s) in want.iter().enumerate() {
+        assert_eq!(
+            a.features[i * wa..(i + 1) * wa],
+            b.features[i * wb..i * wb + wa]
+        );
+        assert_eq!(b.features[i * wb + wa], s as f32);
+    }
+    let mean = (0..f).map(|i| area[i] * want[i]).sum::<f64>() / area.iter().sum::<f64>();
+    assert!(
+        (mean - 1.0).abs() < 1e-9 && want.iter().all(|&s| s > 0.0),
+        "{want:?}"
+    );
 }

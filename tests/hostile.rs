@@ -88,7 +88,7 @@ fn dataset(dir: &Path, meshes: &[(&str, &InputMesh)]) -> PathBuf {
 /// A tiny model directory (E = 2, 2 classes, widths 8) with prep settings `prep`.
 fn tiny_model(dir: &Path, prep: PrepSettings) -> (PathBuf, ModelInfo, VarMap) {
     let cfg = Config {
-        in_dim: met::features::feature_width(prep.eigenvectors, prep.hks),
+        in_dim: met::features::feature_width(prep.eigenvectors, prep.hks, prep.sdf),
         num_classes: 2,
         d_t: 8,
         d_p: 8,

@@ -3,14 +3,15 @@
 //!
 //! Files: [`standardise`] (coordinates to [-1, 1]), [`dual_graph`] (adjacency, areas,
 //! normals), [`laplacian`] and [`eigen`] (sparse shift-invert eigensolver on faer),
-//! [`ward`] (scikit-learn-compatible constrained Ward), [`hks`] (heat kernel signature, an
-//! optional extra over DESIGN.md's rows).
+//! [`ward`] (scikit-learn-compatible constrained Ward), [`hks`] (heat kernel signature) and
+//! [`sdf`] (shape diameter function), optional extras over DESIGN.md's rows.
 
 pub mod dual_graph;
 pub mod eigen;
 pub mod hks;
 pub mod lanczos;
 pub mod laplacian;
+pub mod sdf;
 pub mod standardise;
 pub mod ward;
 
@@ -32,6 +33,9 @@ pub struct FeatureSettings {
     /// eigenvector columns carry (0: the E eigenvectors).
     #[serde(default)]
     pub hks_basis: usize,
+    /// S, shape-diameter columns after the signature's: 0 (default) or 1.
+    #[serde(default)]
+    pub sdf: usize,
 }
 
 impl FeatureSettings {
@@ -51,6 +55,7 @@ impl Default for FeatureSettings {
             lambda: 8.0,
             hks: 0,
             hks_basis: 0,
+            sdf: 0,
         }
     }
 }
@@ -60,7 +65,7 @@ impl Default for FeatureSettings {
 pub struct Features {
     /// vertices: [V] standardised to [-1, 1] (bbox centre, half the largest extent)
     pub vertices: Vec<[f64; 3]>,
-    /// features: [F, 12 + E + H]  v1 v2 v3 normal eigvecs hks
+    /// features: [F, 12 + E + H + S]  v1 v2 v3 normal eigvecs hks sdf
     pub features: Vec<f32>,
     /// neighbors: [F][<= K]  dual-graph neighbours, ascending
     pub neighbors: Vec<Vec<u32>>,
@@ -76,11 +81,11 @@ pub struct Features {
     pub num_components: usize,
 }
 
-/// Width of a feature row: v1, v2, v3, normal, E eigenvector entries, then H heat kernel
-/// signature entries (12 + E + H). The one place that says so: bundles, prep and the model's
-/// `in_dim` all use it.
-pub fn feature_width(eigenvectors: usize, hks: usize) -> usize {
-    12 + eigenvectors + hks
+/// Width of a feature row: v1, v2, v3, normal, E eigenvector entries, H heat kernel
+/// signature entries, then S shape diameters (12 + E + H + S). The one place that says so:
+/// bundles, prep and the model's `in_dim` all use it.
+pub fn feature_width(eigenvectors: usize, hks: usize, sdf: usize) -> usize {
+    12 + eigenvectors + hks + sdf
 }
 
 /// M = round(V / lambda) (ties to even, as Python's `round`), at least the number of
@@ -125,7 +130,7 @@ pub fn compute(mesh: &Mesh, settings: &FeatureSettings) -> crate::Result<Feature
     let signature_basis = leading(&solved, mesh.faces.len(), basis);
 
     // rows t_i in f64: Ward runs on these, as sklearn ran on the float64 features.
-    let width = feature_width(e, 0);
+    let width = feature_width(e, 0, 0);
     let f = mesh.faces.len();
     let mut rows = vec![0.0f64; f * width];
     for (i, face) in mesh.faces.iter().enumerate() {
@@ -145,7 +150,19 @@ pub fn compute(mesh: &Mesh, settings: &FeatureSettings) -> crate::Result<Feature
     );
     let cluster = ward::ward_labels(&rows, width, &graph.neighbors, num_clusters);
     let num_clusters = cluster.iter().max().map_or(0, |&m| m as usize + 1);
-    let features = with_hks(&rows, width, &signature_basis, settings.hks);
+    let mut extras = signature(f, &signature_basis, settings.hks);
+    if settings.sdf > 0 {
+        let sdf = sdf::shape_diameter(&vertices, &mesh.faces, &normal, &area);
+        extras = extras
+            .into_iter()
+            .zip(sdf)
+            .map(|(mut x, s)| {
+                x.push(s);
+                x
+            })
+            .collect();
+    }
+    let features = with_extras(&rows, width, &extras);
 
     Ok(Features {
         vertices,
@@ -177,17 +194,24 @@ fn leading(s: &eigen::Spectrum, faces: usize, k: usize) -> Cow<'_, eigen::Spectr
     })
 }
 
-/// The rows t_i (width 12 + E) as f32, each followed by its H signature entries. Ward has
-/// clustered the rows without them, so clusters are DESIGN.md's whatever H is.
-fn with_hks(rows: &[f64], width: usize, spectrum: &eigen::Spectrum, h: usize) -> Vec<f32> {
+/// extras: [F][H], each face's signature entries (empty rows for H = 0).
+fn signature(faces: usize, spectrum: &eigen::Spectrum, h: usize) -> Vec<Vec<f64>> {
     if h == 0 {
-        return rows.iter().map(|&x| x as f32).collect();
+        return vec![Vec::new(); faces];
     }
-    let f = rows.len() / width;
-    let sig = hks::heat_kernel_signature(&spectrum.vectors, &spectrum.values, f, h);
+    hks::heat_kernel_signature(&spectrum.vectors, &spectrum.values, faces, h)
+        .chunks_exact(h)
+        .map(<[f64]>::to_vec)
+        .collect()
+}
+
+/// The rows t_i (width 12 + E) as f32, each followed by its `extras` (signature, shape
+/// diameter). Ward has clustered the rows without them, so clusters are DESIGN.md's whatever
+/// the extras are.
+fn with_extras(rows: &[f64], width: usize, extras: &[Vec<f64>]) -> Vec<f32> {
     rows.chunks_exact(width)
-        .zip(sig.chunks_exact(h))
-        .flat_map(|(row, s)| row.iter().chain(s))
+        .zip(extras)
+        .flat_map(|(row, x)| row.iter().chain(x))
         .map(|&x| x as f32)
         .collect()
 }

@@ -113,7 +113,7 @@ impl Config {
             (
                 "in_dim",
                 self.in_dim,
-                crate::features::feature_width(MAX_EIGENVECTORS, MAX_HKS),
+                crate::features::feature_width(MAX_EIGENVECTORS, MAX_HKS, MAX_SDF),
             ),
             ("num_classes", self.num_classes, MAX_CLASSES),
             ("d_t", self.d_t, MAX_WIDTH),

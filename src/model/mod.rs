@@ -115,7 +115,7 @@ impl MeT {
         let d = batch.features.dim(2)?;
         if d != self.cfg.in_dim {
             return Err(Error::Msg(format!(
-                "features have {d} columns but the model expects in_dim = {} (12 + eigenvectors + hks)",
+                "features have {d} columns but the model expects in_dim = {} (12 + eigenvectors + hks + sdf)",
                 self.cfg.in_dim
             )));
         }

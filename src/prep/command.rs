@@ -38,6 +38,11 @@ pub struct PrepArgs {
     /// (0: E). More pairs give it finer detail (a hand, a knee) without adding columns.
     #[arg(long, default_value_t = PrepSettings::default().hks_basis, value_name = "K")]
     pub hks_basis: usize,
+    /// Also give every face its shape diameter (how thick the solid is under it, from 30 rays
+    /// cast inward; one column after the signature's): tells limbs from a torso, a handle
+    /// from a body.
+    #[arg(long)]
+    pub sdf: bool,
     /// Lambda: a mesh with V vertices gets round(V / lambda) Ward clusters.
     #[arg(long, default_value_t = PrepSettings::default().lambda)]
     pub lambda: f64,
@@ -59,6 +64,7 @@ impl PrepArgs {
             lambda: self.lambda,
             hks: self.hks,
             hks_basis: self.hks_basis,
+            sdf: usize::from(self.sdf),
         }
     }
 }

@@ -158,7 +158,7 @@ fn assemble(
 ) -> std::result::Result<Bundle, String> {
     let nf = mesh.faces.len();
     let n = settings.pad_to;
-    let d = crate::features::feature_width(settings.eigenvectors, settings.hks);
+    let d = crate::features::feature_width(settings.eigenvectors, settings.hks, settings.sdf);
     if nf > n {
         return Err(format!("{nf} faces do not fit the padded size {n}"));
     }
@@ -205,6 +205,7 @@ fn assemble(
             eigenvectors: settings.eigenvectors,
             lambda: settings.lambda,
             hks: settings.hks,
+            sdf: settings.sdf,
         },
         n,
         k,

@@ -21,6 +21,9 @@ pub struct PrepSettings {
     /// Eigenpairs the signature sums over (0: the E eigenvectors; older settings lack it).
     #[serde(default)]
     pub hks_basis: usize,
+    /// S shape-diameter columns after the signature's (0 or 1; older settings lack it).
+    #[serde(default)]
+    pub sdf: usize,
 }
 
 impl Default for PrepSettings {
@@ -33,6 +36,7 @@ impl Default for PrepSettings {
             lambda: 8.0,
             hks: 0,
             hks_basis: 0,
+            sdf: 0,
         }
     }
 }
@@ -64,7 +68,7 @@ impl PrepSettings {
     /// Refuse sizes beyond [`crate::limits`], each named by its `met prep` flag (a model's
     /// config.json holds the same settings: they are checked before anything is allocated).
     pub fn check_limits(&self) -> Result<()> {
-        use crate::limits::{MAX_EIGENVECTORS, MAX_FACES, MAX_HKS, MAX_VERTICES};
+        use crate::limits::{MAX_EIGENVECTORS, MAX_FACES, MAX_HKS, MAX_SDF, MAX_VERTICES};
         let over = |flag: &str, v: usize, max: usize| {
             Err(Error::invalid(format!(
                 "{flag} {v} is over the limit of {max}"
@@ -88,6 +92,9 @@ impl PrepSettings {
         if self.hks_basis > MAX_EIGENVECTORS {
             return over("--hks-basis", self.hks_basis, MAX_EIGENVECTORS);
         }
+        if self.sdf > MAX_SDF {
+            return over("sdf (shape-diameter columns)", self.sdf, MAX_SDF);
+        }
         if self.hks > 0 && self.eigenvectors == 0 && self.hks_basis == 0 {
             return Err(Error::invalid(
                 "--hks needs eigenvectors to sum over (--eigenvectors 0 given)",
@@ -107,6 +114,7 @@ impl PrepSettings {
             lambda: self.lambda,
             hks: self.hks,
             hks_basis: self.hks_basis,
+            sdf: self.sdf,
         }
     }
 }

@@ -78,6 +78,7 @@ pub fn reference_bundle(name: &str, pad: usize) -> Bundle {
             eigenvectors: d - 12,
             lambda: 8.0,
             hks: 0,
+            sdf: 0,
         },
         n,
         k,

@@ -112,6 +112,7 @@ pub fn grid_bundle(split: &str, stem: &str, w: usize, h: usize, phase: f32, shif
             eigenvectors: E,
             lambda: 8.0,
             hks: 0,
+            sdf: 0,
         },
         n: PAD,
         k,
