@@ -548,6 +548,30 @@ target/release/examples/make_ensemble --out "$WORK/runs/human_b128/ensemble" \
   "$WORK/runs/human_seg_wide/last" "$WORK/runs/human_seg_b128/last" "$WORK/runs/human_seg_b128_s1/last"
 cp "$WORK/runs/human_seg_wide/metrics.jsonl" "$WORK/runs/human_b128/metrics.jsonl"   # member 0's, for export.sh
 #
+# 64 EIGENVECTORS AND THE SHAPE DIAMETER for the two small members (session 32, met at ba65bf9 /
+# 2eaca34, -j 1, side by side, ~60-75 s an epoch), neither chosen: the members' recipe on data
+# with 64 eigenvectors (stopped at epochs 22 and 23, below their replicas as trained), and on the
+# shipped data with the shape diameter appended (examples/append_sdf; `met prep --sdf` writes the
+# same column): the trio with the wide replica 87.54 / 87.56 / 87.48 against 88.38 / 88.34 / 88.14
+# (the rule: 0.3 points above the mean). Every figure: results/human_seg/sdf_validation.txt.
+#   "$MET" prep "$yup" -o "$WORK/prep/human_e64" --eigenvectors 64 --hks 16 --hks-basis 128
+#   target/release/examples/split_family --data "$WORK/prep/human_e64" --out "$WORK/prep/human_e64_fd" \
+#     --prefix adobe__ --name val_adobe
+#   "$MET" train --data "$WORK/prep/human_e64_fd" --val-split val_adobe "${e32[@]}" "${base[@]}" --stop-at 43 \
+#     --out "$WORK/runs/human_e64_fd_s0"      # stopped at 22
+#   "$MET" train --data "$WORK/prep/human_e64_fd" --val-split val_adobe "${e32[@]}" "${base1[@]}" --stop-at 38 \
+#     --out "$WORK/runs/human_e64_fd_s1"      # stopped at 23
+#   target/release/examples/append_sdf --data "$WORK/prep/human_e32_h16_b128" --out "$WORK/prep/human_sdf"
+#   target/release/examples/split_family --data "$WORK/prep/human_sdf" --out "$WORK/prep/human_sdf_fd" \
+#     --prefix adobe__ --name val_adobe
+#   "$MET" train --data "$WORK/prep/human_sdf_fd" --val-split val_adobe "${e32[@]}" "${base[@]}" --stop-at 43 \
+#     --out "$WORK/runs/human_sdf_fd_s0"
+#   "$MET" train --data "$WORK/prep/human_sdf_fd" --val-split val_adobe "${e32[@]}" "${base1[@]}" --stop-at 38 \
+#     --out "$WORK/runs/human_sdf_fd_s1"
+#   target/release/examples/make_ensemble --out "$WORK/runs/human_sdf_fd_trio" "$WORK/runs/human_e32_fd_wide/epochs/049" \
+#     "$WORK/runs/human_sdf_fd_s0/last" "$WORK/runs/human_sdf_fd_s1/last"
+#   (scored as the PRINCIPAL AXES loop above, with --data "$WORK/prep/human_sdf_fd")
+#
 # THE WIDER MEMBER ON HKS DATA (met at d952aee, -j 1, side by side, ~70-110 s an epoch), not
 # chosen: the wider recipe above on human_e32_h16_fd (val_adobe) and human_e32_h16, stopped at
 # 49 as shipped. As trained it beats its replica without the signature (val_adobe, mean of
