@@ -1,14 +1,15 @@
 //! Append the shape diameter function (features::sdf) to every bundle of a prepared data set
-//! as one more column after the signature's, for measuring on validation whether a model
-//! learns from it before `met prep` offers it (results/run.sh, human_seg).
+//! as the column `met prep --sdf` writes after the signature's (bundle and manifest `sdf` 1),
+//! without preparing the meshes again (results/run.sh, human_seg: rule S1).
 //!
 //! ```text
 //! cargo run --release --example append_sdf -- --data prep/human_seg --out prep/human_sdf
 //! ```
 //!
-//! The column is counted as a signature column (`hks` + 1 in the bundles and the manifest),
-//! so `met train` and `met eval` read it with no change; a model trained on it records that
-//! count, and `met predict` cannot prepare a mesh for it.
+//! The diameter is computed on the bundle's vertices (the standardised ones, rounded to f32),
+//! so a face's value can differ from `met prep --sdf`'s where a ray grazes an edge. (Session 32
+//! trained S1 on the same columns counted as one more signature column, `hks` 17; the models
+//! read the same numbers either way.)
 
 use clap::Parser;
 use met::bundle::Bundle;
@@ -34,6 +35,11 @@ fn main() -> anyhow::Result<()> {
         "{}: holds a manifest already",
         a.out.display()
     );
+    anyhow::ensure!(
+        manifest.settings.sdf == 0,
+        "{}: has a shape diameter already",
+        a.data.display()
+    );
     let start = std::time::Instant::now();
     for list in manifest.splits.values_mut() {
         let written: Vec<String> = list
@@ -42,7 +48,7 @@ fn main() -> anyhow::Result<()> {
             .collect::<anyhow::Result<_>>()?;
         *list = written;
     }
-    manifest.settings.hks += 1;
+    manifest.settings.sdf = 1;
     let text = serde_json::to_string_pretty(&manifest)?;
     std::fs::write(a.out.join(MANIFEST_FILE), text)?;
     eprintln!(
@@ -84,7 +90,7 @@ fn append(data: &Path, out: &Path, rel: &str) -> anyhow::Result<String> {
             row.iter().copied().chain([s])
         })
         .collect();
-    b.meta.hks += 1;
+    b.meta.sdf = 1;
     let path = out.join(rel);
     std::fs::create_dir_all(path.parent().unwrap_or(out))?;
     b.save(&path)?;
