@@ -386,6 +386,9 @@ fn high_valence_meshes_take_linear_time() {
         s(&out),
         "--eigenvectors",
         "4",
+        // A flat open disc and an open cone: the shape diameter's rays escape, or meet the
+        // surface at grazing angles, and must still give finite columns.
+        "--sdf",
     ]));
     // Before the fix: ~30 s each in a release build; now well under a second each there.
     let secs = t.elapsed().as_secs_f64();
