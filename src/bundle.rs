@@ -439,24 +439,25 @@ pub(crate) mod tests {
         let bytes = std::fs::read(&p).unwrap();
         let (_, header) = SafeTensors::read_metadata(&bytes).unwrap();
         assert!(!header.metadata().as_ref().unwrap().contains_key("hks"));
+        // The two real rows filled with `x` at the bundle's width, saved and read back.
+        let refill_and_reload = |b: &mut Bundle, x: f32| {
+            let d = b.feature_dim();
+            b.features = (0..b.n * d)
+                .map(|i| if i < 2 * d { x } else { 0.0 })
+                .collect();
+            b.save(&p).unwrap();
+            Bundle::load(&p).unwrap()
+        };
         // With heat kernel signature columns: metadata `hks`, three columns more.
         let mut h = strip_bundle();
         h.meta.hks = 3;
-        h.features = (0..h.n * h.feature_dim())
-            .map(|i| if i < 2 * h.feature_dim() { 0.5 } else { 0.0 })
-            .collect();
-        h.save(&p).unwrap();
-        let back = Bundle::load(&p).unwrap();
+        let back = refill_and_reload(&mut h, 0.5);
         assert_eq!((back.meta.hks, back.feature_dim()), (3, 17));
         assert_eq!(back, h);
         // And a shape-diameter column: metadata `sdf`, one more; a count beyond the limit is
         // refused before the columns are read.
         h.meta.sdf = 1;
-        h.features = (0..h.n * h.feature_dim())
-            .map(|i| if i < 2 * h.feature_dim() { 0.25 } else { 0.0 })
-            .collect();
-        h.save(&p).unwrap();
-        let back = Bundle::load(&p).unwrap();
+        let back = refill_and_reload(&mut h, 0.25);
         assert_eq!((back.meta.sdf, back.feature_dim()), (1, 18));
         assert_eq!(back, h);
         let mut bytes = h.to_bytes().unwrap();

@@ -96,9 +96,7 @@ impl ModelInfo {
         let p = &self.prep;
         // The same width can hold other columns (16 eigenvectors and 16 signature entries
         // against 32 eigenvectors): the layout must be the model's too.
-        if bundle.feature_dim() != cfg.in_dim
-            || (m.eigenvectors, m.hks, m.sdf) != (p.eigenvectors, p.hks, p.sdf)
-        {
+        if bundle.feature_dim() != cfg.in_dim || [m.eigenvectors, m.hks, m.sdf] != p.columns() {
             return bad(format!(
                 "bundle has 12 + {} + {} + {} feature columns (eigenvectors, signature, shape \
                  diameter) but the model reads 12 + {} + {} + {} (in_dim {}; prepare the data \

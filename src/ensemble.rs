@@ -157,16 +157,11 @@ pub fn combine(members: Vec<LoadedModel>, path: &Path, origin: String) -> Result
     })
 }
 
-/// The feature columns a model reads after the first 12: eigenvectors, signature, diameter.
-fn columns(p: &crate::prep::PrepSettings) -> [usize; 3] {
-    [p.eigenvectors, p.hks, p.sdf]
-}
-
 /// Give `info` (an ensemble's) the prep settings and `in_dim` of `member` where it reads more
 /// columns (compared in their order: eigenvectors, then signature, then diameter): the
 /// ensemble's bundles carry the most any member reads.
 pub fn take_widest_prep(info: &mut ModelInfo, member: &ModelInfo) {
-    if columns(&member.prep) > columns(&info.prep) {
+    if member.prep.columns() > info.prep.columns() {
         info.prep = member.prep;
         info.model.in_dim = member.model.in_dim;
     }
@@ -193,10 +188,8 @@ fn check_compatible(a: &ModelInfo, b: &ModelInfo) -> std::result::Result<(), Str
     if a.prep.hks > 0 && b.prep.hks > 0 && a.prep.signature_basis() != b.prep.signature_basis() {
         return Err("another --hks-basis (config.json `prep`)".into());
     }
-    let (narrow, wide) = match columns(&a.prep) <= columns(&b.prep) {
-        true => (columns(&a.prep), columns(&b.prep)),
-        false => (columns(&b.prep), columns(&a.prep)),
-    };
+    let (ca, cb) = (a.prep.columns(), b.prep.columns());
+    let (narrow, wide) = if ca <= cb { (ca, cb) } else { (cb, ca) };
     if !is_first_of(narrow, wide) {
         let [e, h, s] = narrow;
         let [we, wh, ws] = wide;
@@ -213,8 +206,8 @@ fn check_compatible(a: &ModelInfo, b: &ModelInfo) -> std::result::Result<(), Str
     let (x, y) = (&a.model, &b.model);
     // The same columns but for the eigenvectors', the signature's and the diameter's
     // (in_dim - E - H - S, summed the other way round so that nothing underflows).
-    let (ca, cb): (usize, usize) = (columns(&a.prep).iter().sum(), columns(&b.prep).iter().sum());
-    if x.in_dim + cb != y.in_dim + ca || x.max_clusters != y.max_clusters {
+    let (sa, sb): (usize, usize) = (ca.iter().sum(), cb.iter().sum());
+    if x.in_dim + sb != y.in_dim + sa || x.max_clusters != y.max_clusters {
         return Err(format!(
             "in_dim {} and max_clusters {} against {} and {}",
             y.in_dim, y.max_clusters, x.in_dim, x.max_clusters

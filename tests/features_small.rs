@@ -515,24 +515,13 @@ fn heat_kernel_signature_columns_follow_the_rows_and_ignore_bending() {
     }
 }
 
-/// A closed box of `size` about the origin, two outward triangles a side.
+/// A closed box of `size` about the origin: the cube, centred and scaled.
 fn closed_box(size: [f64; 3]) -> Mesh {
-    let v: Vec<[f64; 3]> = (0..8)
-        .map(|i| std::array::from_fn(|a| size[a] * ((i >> a & 1) as f64 - 0.5)))
-        .collect();
-    let sides = [
-        [0, 2, 3, 1],
-        [4, 5, 7, 6],
-        [0, 1, 5, 4],
-        [2, 6, 7, 3],
-        [0, 4, 6, 2],
-        [1, 3, 7, 5],
-    ];
-    let faces: Vec<[u32; 3]> = sides
-        .iter()
-        .flat_map(|&[a, b, c, d]| [[a, b, c], [a, c, d]])
-        .collect();
-    mesh(&v, &faces)
+    let mut m = cube();
+    for p in &mut m.vertices {
+        *p = std::array::from_fn(|a| size[a] * (p[a] - 0.5));
+    }
+    m
 }
 
 /// --sdf appends one column after the signature's and changes nothing before it (nor the

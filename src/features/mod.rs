@@ -150,19 +150,13 @@ pub fn compute(mesh: &Mesh, settings: &FeatureSettings) -> crate::Result<Feature
     );
     let cluster = ward::ward_labels(&rows, width, &graph.neighbors, num_clusters);
     let num_clusters = cluster.iter().max().map_or(0, |&m| m as usize + 1);
-    let mut extras = signature(f, &signature_basis, settings.hks);
-    if settings.sdf > 0 {
-        let sdf = sdf::shape_diameter(&vertices, &mesh.faces, &normal, &area);
-        extras = extras
-            .into_iter()
-            .zip(sdf)
-            .map(|(mut x, s)| {
-                x.push(s);
-                x
-            })
-            .collect();
-    }
-    let features = with_extras(&rows, width, &extras);
+    let s = &signature_basis;
+    let signature = hks::heat_kernel_signature(&s.vectors, &s.values, f, settings.hks);
+    let diameter = match settings.sdf {
+        0 => Vec::new(),
+        _ => sdf::shape_diameter(&vertices, &mesh.faces, &normal, &area),
+    };
+    let features = with_extras(&rows, width, &signature, settings.hks, &diameter);
 
     Ok(Features {
         vertices,
@@ -194,24 +188,23 @@ fn leading(s: &eigen::Spectrum, faces: usize, k: usize) -> Cow<'_, eigen::Spectr
     })
 }
 
-/// extras: [F][H], each face's signature entries (empty rows for H = 0).
-fn signature(faces: usize, spectrum: &eigen::Spectrum, h: usize) -> Vec<Vec<f64>> {
-    if h == 0 {
-        return vec![Vec::new(); faces];
-    }
-    hks::heat_kernel_signature(&spectrum.vectors, &spectrum.values, faces, h)
-        .chunks_exact(h)
-        .map(<[f64]>::to_vec)
-        .collect()
-}
-
-/// The rows t_i (width 12 + E) as f32, each followed by its `extras` (signature, shape
-/// diameter). Ward has clustered the rows without them, so clusters are DESIGN.md's whatever
-/// the extras are.
-fn with_extras(rows: &[f64], width: usize, extras: &[Vec<f64>]) -> Vec<f32> {
+/// The rows t_i (width 12 + E) as f32, each followed by its `h` signature entries
+/// (signature: [F, h]) and its shape diameter (diameter: [F], or empty for none). Ward has
+/// clustered the rows without them, so clusters are DESIGN.md's whatever they are.
+fn with_extras(
+    rows: &[f64],
+    width: usize,
+    signature: &[f64],
+    h: usize,
+    diameter: &[f64],
+) -> Vec<f32> {
     rows.chunks_exact(width)
-        .zip(extras)
-        .flat_map(|(row, x)| row.iter().chain(x))
+        .enumerate()
+        .flat_map(|(i, row)| {
+            row.iter()
+                .chain(&signature[i * h..(i + 1) * h])
+                .chain(diameter.get(i))
+        })
         .map(|&x| x as f32)
         .collect()
 }

@@ -103,6 +103,12 @@ impl PrepSettings {
         Ok(())
     }
 
+    /// The feature columns after the first 12, in their order: E eigenvectors, H signature
+    /// entries, S shape diameters.
+    pub fn columns(&self) -> [usize; 3] {
+        [self.eigenvectors, self.hks, self.sdf]
+    }
+
     /// The eigenpairs the signature sums over (`hks_basis`, or E where it is 0).
     pub fn signature_basis(&self) -> usize {
         self.features().signature_basis()
