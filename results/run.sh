@@ -897,3 +897,41 @@ cp "$WORK/runs/human_seg_b128_s1/metrics.jsonl" results/human_seg/metrics_member
 #     "$MET" eval --data "$WORK/prep/coseg_chairs_fv" --split val --model chairs --headings $h
 #     "$MET" eval --data "$WORK/prep/coseg_vases_l4_fv" --split val --model vases --headings $h
 #   done
+# THE SHAPE DIAMETER AND FOLD COLUMNS ON THE COSEG SETS (session 33, met at 5017861, -j 1, two runs
+# side by side; rules S2, A2, A3, C2, D1, D2), none chosen. Every figure, the rules and the exact
+# commands: results/coseg_sdf_validation.txt. Vases (S2, --sdf; D1, fold columns): the shipped
+# pair's recipes with --stop-at 80, the pair 96.33% / 96.40% against 97.75%. Aliens (A2, --sdf on
+# V40): each member higher alone, the pair with the shipped flags 99.21% (99.30% at the best point
+# of the G3 grid, A3) against 99.35%. Chairs (C2, --sdf; D2, fold columns): the shipped recipe.
+#   "$MET" prep "$DATA/coseg_vases" -o "$WORK/prep/coseg_vases_l4_sdf" --lambda 4 --sdf
+#   fixed_val "$WORK/prep/coseg_vases_l4_sdf" "$WORK/runs/coseg_vases" "$WORK/prep/coseg_vases_l4_sdf_fv"
+#   target/release/examples/append_crease --data "$WORK/prep/coseg_vases_l4" --out "$WORK/prep/coseg_vases_l4_folds"
+#   fixed_val "$WORK/prep/coseg_vases_l4_folds" "$WORK/runs/coseg_vases" "$WORK/prep/coseg_vases_l4_folds_fv"
+#   for d in sdf folds; do for s in 0 1; do
+#     "$MET" train --data "$WORK/prep/coseg_vases_l4_${d}_fv" --out "$WORK/runs/coseg_vases_${d}_s$s" \
+#       --preset small --lr 5e-4 --batch-size 4 --micro-batch 2 --schedule cosine --seed $s \
+#       --rotate up --stretch 0.15 --epochs 150 --val-split val -j 1 --stop-at 80
+#   done
+#   target/release/examples/make_ensemble --out "$WORK/runs/coseg_vases_${d}_pair" \
+#     "$WORK/runs/coseg_vases_${d}_s0/best" "$WORK/runs/coseg_vases_${d}_s1/best"
+#   "$MET" eval --data "$WORK/prep/coseg_vases_l4_${d}_fv" --split val --model "$WORK/runs/coseg_vases_${d}_pair" \
+#     --smooth-crease 0.1 --cut 8 --cut-convex 0.2
+#   done
+#   "$MET" prep "$DATA/coseg_aliens" -o "$WORK/prep/coseg_aliens_h16_sdf" --hks 16 --sdf
+#   bigger_val "$WORK/prep/coseg_aliens_h16_sdf" "$WORK/runs/coseg_aliens" "$WORK/prep/coseg_aliens_h16_sdf_v40"
+#   for s in 0 1; do
+#     "$MET" train --data "$WORK/prep/coseg_aliens_h16_sdf_v40" --out "$WORK/runs/coseg_aliens_sdf_v40_s$s" \
+#       --preset small --lr 5e-4 --batch-size 4 --micro-batch 2 --schedule cosine --seed $s "${v40[@]}"
+#   done
+#   target/release/examples/make_ensemble --out "$WORK/runs/aliens_sdf_v40_pair" \
+#     "$WORK/runs/coseg_aliens_sdf_v40_s0/last" "$WORK/runs/coseg_aliens_sdf_v40_s1/last"
+#   "$MET" eval --data "$WORK/prep/coseg_aliens_h16_sdf_v40" --split val --model "$WORK/runs/aliens_sdf_v40_pair" \
+#     --smooth 64 --smooth-crease 0.1 --cut 16 --cut-convex 0        (A3: g3_grid above, aliens creases)
+#   "$MET" prep "$DATA/coseg_chairs" -o "$WORK/prep/coseg_chairs_sdf" --sdf
+#   target/release/examples/append_crease --data "$WORK/prep/coseg_chairs" --out "$WORK/prep/coseg_chairs_folds"
+#   for d in sdf folds; do
+#     fixed_val "$WORK/prep/coseg_chairs_$d" "$WORK/runs/coseg_chairs" "$WORK/prep/coseg_chairs_${d}_fv"
+#     "$MET" train --data "$WORK/prep/coseg_chairs_${d}_fv" --out "$WORK/runs/coseg_chairs_$d" "${base[@]}" \
+#       --rotate up --stretch 0.15 --epochs 80 --val-split val -j 1
+#     "$MET" eval --data "$WORK/prep/coseg_chairs_${d}_fv" --split val --model "$WORK/runs/coseg_chairs_$d/best"
+#   done
