@@ -898,11 +898,12 @@ cp "$WORK/runs/human_seg_b128_s1/metrics.jsonl" results/human_seg/metrics_member
 #     "$MET" eval --data "$WORK/prep/coseg_vases_l4_fv" --split val --model vases --headings $h
 #   done
 # THE SHAPE DIAMETER AND FOLD COLUMNS ON THE COSEG SETS (session 33, met at 5017861, -j 1, two runs
-# side by side; rules S2, A2, A3, C2, D1, D2), none chosen. Every figure, the rules and the exact
+# side by side; rules S2, A2, A3, C2, D1, D2, D3), none chosen. Every figure, the rules and the exact
 # commands: results/coseg_sdf_validation.txt. Vases (S2, --sdf; D1, fold columns): the shipped
 # pair's recipes with --stop-at 80, the pair 96.33% / 96.40% against 97.75%. Aliens (A2, --sdf on
 # V40): each member higher alone, the pair with the shipped flags 99.21% (99.30% at the best point
-# of the G3 grid, A3) against 99.35%. Chairs (C2, --sdf; D2, fold columns): the shipped recipe.
+# of the G3 grid, A3) against 99.35%. Chairs (C2, --sdf; D2, fold columns; D3, D2 with --seed 1): 98.90%,
+# 99.40% (bar 99.41%), and 98.81% against 98.82% for seed 1 on the shipped data.
 #   "$MET" prep "$DATA/coseg_vases" -o "$WORK/prep/coseg_vases_l4_sdf" --lambda 4 --sdf
 #   fixed_val "$WORK/prep/coseg_vases_l4_sdf" "$WORK/runs/coseg_vases" "$WORK/prep/coseg_vases_l4_sdf_fv"
 #   target/release/examples/append_crease --data "$WORK/prep/coseg_vases_l4" --out "$WORK/prep/coseg_vases_l4_folds"
