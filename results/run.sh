@@ -936,3 +936,5 @@ cp "$WORK/runs/human_seg_b128_s1/metrics.jsonl" results/human_seg/metrics_member
 #       --rotate up --stretch 0.15 --epochs 80 --val-split val -j 1
 #     "$MET" eval --data "$WORK/prep/coseg_chairs_${d}_fv" --split val --model "$WORK/runs/coseg_chairs_$d/best"
 #   done
+#   "$MET" train --data "$WORK/prep/coseg_chairs_folds_fv" --out "$WORK/runs/coseg_chairs_folds_s1" "${base1[@]}" \
+#     --rotate up --stretch 0.15 --epochs 80 --val-split val -j 1          (D3; scored as above, best/)
