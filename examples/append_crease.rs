@@ -14,9 +14,10 @@
 
 use clap::Parser;
 use met::bundle::Bundle;
-use met::prep::manifest::{Manifest, MANIFEST_FILE};
-use rayon::prelude::*;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
+
+#[path = "common/append.rs"]
+mod append;
 
 /// Columns appended to each row.
 const FOLD_COLUMNS: usize = 3;
@@ -33,35 +34,10 @@ struct Args {
 
 fn main() -> anyhow::Result<()> {
     let a = Args::parse();
-    let mut manifest = Manifest::load(&a.data.join(MANIFEST_FILE))?;
-    anyhow::ensure!(
-        !a.out.join(MANIFEST_FILE).exists(),
-        "{}: holds a manifest already",
-        a.out.display()
-    );
     // The signature's columns come before the diameter's: appending after it would misname them.
-    anyhow::ensure!(
-        manifest.settings.sdf == 0,
-        "{}: has a shape diameter column",
-        a.data.display()
-    );
-    let start = std::time::Instant::now();
-    for list in manifest.splits.values_mut() {
-        let written: Vec<String> = list
-            .par_iter()
-            .map(|rel| append(&a.data, &a.out, rel))
-            .collect::<anyhow::Result<_>>()?;
-        *list = written;
-    }
-    manifest.settings.hks += FOLD_COLUMNS;
-    let text = serde_json::to_string_pretty(&manifest)?;
-    std::fs::write(a.out.join(MANIFEST_FILE), text)?;
-    eprintln!(
-        "wrote {} in {:.1} s",
-        a.out.join(MANIFEST_FILE).display(),
-        start.elapsed().as_secs_f64()
-    );
-    Ok(())
+    let refuse = |s: &met::prep::PrepSettings| (s.sdf > 0).then_some("has a shape diameter column");
+    let counted = (FOLD_COLUMNS, append::CountedAs::Signature);
+    append::append_columns(&a.data, &a.out, refuse, counted, fold_table)
 }
 
 /// Signed fold of faces `i` and `j` over pi: positive concave, negative convex.
@@ -91,35 +67,16 @@ fn fold_columns(b: &Bundle, i: usize) -> [f32; FOLD_COLUMNS] {
     [max, mean, min]
 }
 
-/// Write bundle `rel` of `data` with the columns appended to the same place under `out`;
-/// returns its path relative to `out`.
-fn append(data: &Path, out: &Path, rel: &str) -> anyhow::Result<String> {
-    // An absolute path (a split_family manifest) would be written over its input.
-    anyhow::ensure!(
-        Path::new(rel).is_relative(),
-        "{rel}: an absolute bundle path; append to the data set met prep wrote"
-    );
-    let mut b = Bundle::load(&data.join(rel))?;
-    let d = b.feature_dim();
+/// folds: [N, 3]  each real face's fold columns, 0 for padding rows.
+fn fold_table(b: &Bundle) -> Vec<f32> {
     let f = b.num_faces();
-    let columns: Vec<[f32; FOLD_COLUMNS]> = (0..b.n)
-        .map(|i| {
+    (0..b.n)
+        .flat_map(|i| {
             if i < f {
-                fold_columns(&b, i)
+                fold_columns(b, i)
             } else {
                 [0.0; FOLD_COLUMNS]
             }
         })
-        .collect();
-    b.features = b
-        .features
-        .chunks_exact(d)
-        .zip(&columns)
-        .flat_map(|(row, extra)| row.iter().copied().chain(extra.iter().copied()))
-        .collect();
-    b.meta.hks += FOLD_COLUMNS;
-    let path = out.join(rel);
-    std::fs::create_dir_all(path.parent().unwrap_or(out))?;
-    b.save(&path)?;
-    Ok(rel.to_string())
+        .collect()
 }

@@ -13,9 +13,10 @@
 
 use clap::Parser;
 use met::bundle::Bundle;
-use met::prep::manifest::{Manifest, MANIFEST_FILE};
-use rayon::prelude::*;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
+
+#[path = "common/append.rs"]
+mod append;
 
 #[derive(Parser)]
 struct Args {
@@ -29,45 +30,14 @@ struct Args {
 
 fn main() -> anyhow::Result<()> {
     let a = Args::parse();
-    let mut manifest = Manifest::load(&a.data.join(MANIFEST_FILE))?;
-    anyhow::ensure!(
-        !a.out.join(MANIFEST_FILE).exists(),
-        "{}: holds a manifest already",
-        a.out.display()
-    );
-    anyhow::ensure!(
-        manifest.settings.sdf == 0,
-        "{}: has a shape diameter already",
-        a.data.display()
-    );
-    let start = std::time::Instant::now();
-    for list in manifest.splits.values_mut() {
-        let written: Vec<String> = list
-            .par_iter()
-            .map(|rel| append(&a.data, &a.out, rel))
-            .collect::<anyhow::Result<_>>()?;
-        *list = written;
-    }
-    manifest.settings.sdf = 1;
-    let text = serde_json::to_string_pretty(&manifest)?;
-    std::fs::write(a.out.join(MANIFEST_FILE), text)?;
-    eprintln!(
-        "wrote {} in {:.1} s",
-        a.out.join(MANIFEST_FILE).display(),
-        start.elapsed().as_secs_f64()
-    );
-    Ok(())
+    let refuse =
+        |s: &met::prep::PrepSettings| (s.sdf > 0).then_some("has a shape diameter already");
+    let counted = (1, append::CountedAs::Diameter);
+    append::append_columns(&a.data, &a.out, refuse, counted, diameter_column)
 }
 
-/// Write bundle `rel` of `data` with the column appended to the same place under `out`;
-/// returns its path relative to `out`.
-fn append(data: &Path, out: &Path, rel: &str) -> anyhow::Result<String> {
-    // An absolute path (a split_family manifest) would be written over its input.
-    anyhow::ensure!(
-        Path::new(rel).is_relative(),
-        "{rel}: an absolute bundle path; append to the data set met prep wrote"
-    );
-    let mut b = Bundle::load(&data.join(rel))?;
+/// diameter: [N]  each real face's shape diameter, 0 for padding rows.
+fn diameter_column(b: &Bundle) -> Vec<f32> {
     let vertices: Vec<[f64; 3]> = b
         .vertices
         .chunks_exact(3)
@@ -80,19 +50,7 @@ fn append(data: &Path, out: &Path, rel: &str) -> anyhow::Result<String> {
         .collect();
     let (area, normal) = met::features::dual_graph::face_geometry(&vertices, &faces);
     let sdf = met::features::sdf::shape_diameter(&vertices, &faces, &normal, &area);
-    let d = b.feature_dim();
-    b.features = b
-        .features
-        .chunks_exact(d)
-        .enumerate()
-        .flat_map(|(i, row)| {
-            let s = sdf.get(i).map_or(0.0, |&s| s as f32);
-            row.iter().copied().chain([s])
-        })
-        .collect();
-    b.meta.sdf = 1;
-    let path = out.join(rel);
-    std::fs::create_dir_all(path.parent().unwrap_or(out))?;
-    b.save(&path)?;
-    Ok(rel.to_string())
+    (0..b.n)
+        .map(|i| sdf.get(i).map_or(0.0, |&s| s as f32))
+        .collect()
 }
