@@ -77,7 +77,7 @@ pub struct AugmentSettings {
     /// (0: none; [`warp`]): parts placed otherwise than in the data set (other poses).
     #[serde(default)]
     pub warp: f32,
-    /// Last of all, the up axis tilted to a direction drawn uniformly from the cap of
+    /// Then the up axis tilted to a direction drawn uniformly from the cap of
     /// directions within this many degrees of it (0: none): meshes that do not stand exactly
     /// on an axis, and a model that leans less on the exact vertical.
     #[serde(default)]
@@ -86,6 +86,11 @@ pub struct AugmentSettings {
     /// per coordinate (0: none; [`jitter`]): other tessellations and surface noise.
     #[serde(default)]
     pub jitter: f32,
+    /// Each mesh mirrored ([`mirror`], x -> -x after the rotation) with probability 1/2: the
+    /// mirror image of a chair, a vase or a body holds the same parts, and a reflection
+    /// about a vertical plane is a pose no rotation about the up axis gives.
+    #[serde(default)]
+    pub mirror: bool,
 }
 
 impl Default for AugmentSettings {
@@ -100,6 +105,7 @@ impl Default for AugmentSettings {
             warp: 0.0,
             tilt: 0.0,
             jitter: 0.0,
+            mirror: false,
         }
     }
 }
@@ -116,6 +122,7 @@ impl AugmentSettings {
             && self.warp == 0.0
             && self.tilt == 0.0
             && self.jitter == 0.0
+            && !self.mirror
     }
 }
 
@@ -212,6 +219,9 @@ pub fn augment(bundle: &mut Bundle, settings: &AugmentSettings, rng: &mut impl R
     }
     if settings.tilt > 0.0 {
         rotate(bundle, &random_tilt(settings.tilt, rng));
+    }
+    if settings.mirror && rng.random_bool(0.5) {
+        mirror(bundle);
     }
 }
 
@@ -427,6 +437,7 @@ mod tests {
             warp: 0.0,
             tilt: 0.0,
             jitter: 0.0,
+            mirror: false,
         };
         let mut turned = 0;
         for _ in 0..20 {

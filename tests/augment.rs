@@ -235,6 +235,7 @@ fn stretch_changes_proportions_within_its_range() {
         warp: 0.0,
         tilt: 0.0,
         jitter: 0.0,
+        mirror: false,
     };
     let mut spread = 0.0f64;
     for seed in 0..6 {
@@ -289,4 +290,53 @@ fn jitter_keeps_the_mesh_closed() {
     let rms = (sq / (9 * b.num_faces()) as f64).sqrt();
     let want = 0.1 * met::augment::jitter::mean_edge_length(&orig) as f64;
     assert!((rms / want - 1.0).abs() < 0.1, "rms {rms} against {want}");
+}
+
+/// `--mirror` mirrors about half the meshes, each as `met::augment::mirror` would, after the
+/// same draws as a run without it (so turning it on leaves the rest of a run's stream alone),
+/// and a mirrored face still winds counter-clockwise about its normal.
+#[test]
+fn mirror_flips_half_the_meshes_after_the_same_draws() {
+    let orig = chair();
+    let d = orig.feature_dim();
+    let plain = AugmentSettings {
+        stretch: 0.15,
+        ..AugmentSettings::default()
+    };
+    let mirrored = AugmentSettings {
+        mirror: true,
+        ..plain
+    };
+    let mut flipped = 0;
+    for seed in 0..16 {
+        let draw = |how: &AugmentSettings| {
+            let mut b = orig.clone();
+            augment(
+                &mut b,
+                how,
+                &mut rand_chacha::ChaCha8Rng::seed_from_u64(seed),
+            );
+            b
+        };
+        let (without, with) = (draw(&plain), draw(&mirrored));
+        if with.features != without.features {
+            let mut want = without.clone();
+            met::augment::mirror(&mut want);
+            assert_eq!(with.features, want.features, "seed {seed}");
+            flipped += 1;
+        }
+        for r in with.features.chunks_exact(d).take(with.num_faces()) {
+            let u = [0, 1, 2].map(|k| r[3 + k] - r[k]);
+            let w = [0, 1, 2].map(|k| r[6 + k] - r[k]);
+            let c = [
+                u[1] * w[2] - u[2] * w[1],
+                u[2] * w[0] - u[0] * w[2],
+                u[0] * w[1] - u[1] * w[0],
+            ];
+            let dot: f32 = (0..3).map(|k| c[k] * r[9 + k]).sum();
+            assert!(dot >= 0.0, "seed {seed}: a face winds against its normal");
+        }
+    }
+    // 16 fair coin flips.
+    assert!((2..15).contains(&flipped), "{flipped} of 16 mirrored");
 }

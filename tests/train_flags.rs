@@ -168,8 +168,8 @@ fn stop_at_then_resume_keeps_the_runs_settings() {
 }
 
 /// `--val-split` validates on another split of the manifest (here the test split) instead of
-/// a hold-out of the training split; the run keeps it on --resume, and `--warp`, `--tilt` and
-/// `--jitter` are kept too.
+/// a hold-out of the training split; the run keeps it on --resume, and `--warp`, `--tilt`,
+/// `--jitter` and `--mirror` are kept too.
 #[test]
 fn val_split_validates_on_that_split_and_resume_keeps_it() {
     let tmp = tempfile::tempdir().unwrap();
@@ -201,6 +201,7 @@ fn val_split_validates_on_that_split_and_resume_keeps_it() {
         "20",
         "--jitter",
         "0.1",
+        "--mirror",
         "--stop-at",
         "1",
     ]);
@@ -218,6 +219,7 @@ fn val_split_validates_on_that_split_and_resume_keeps_it() {
     assert!((s["augment"]["warp"].as_f64().unwrap() - 0.1).abs() < 1e-6);
     assert_eq!(s["augment"]["tilt"].as_f64().unwrap(), 20.0);
     assert!((s["augment"]["jitter"].as_f64().unwrap() - 0.1).abs() < 1e-6);
+    assert_eq!(s["augment"]["mirror"], true);
     // The model records its classes' mean shares of the training area (for --up auto).
     let config: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(run.join("last/config.json")).unwrap())
@@ -241,11 +243,15 @@ fn val_split_validates_on_that_split_and_resume_keeps_it() {
     assert!(err.contains("run's own --schedule (constant)"), "{err}");
     // Another --jitter than the run's is refused too.
     let mut other_jitter = resume.clone();
-    other_jitter.extend(["--warp", "0.1", "--tilt", "20", "--jitter", "0.2"]);
+    other_jitter.extend([
+        "--warp", "0.1", "--tilt", "20", "--jitter", "0.2", "--mirror",
+    ]);
     let err = met_refused(&other_jitter);
     assert!(err.contains("jitter"), "{err}");
     // The run's own augmentation flags again are accepted.
-    resume.extend(["--warp", "0.1", "--tilt", "20", "--jitter", "0.1"]);
+    resume.extend([
+        "--warp", "0.1", "--tilt", "20", "--jitter", "0.1", "--mirror",
+    ]);
     met(&resume);
     let s2 = state(&run);
     assert_eq!(s2["epoch"], 2);

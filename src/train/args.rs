@@ -123,6 +123,11 @@ pub struct TrainArgs {
     /// otherwise than the training set's.
     #[arg(long, value_name = "J", value_parser = parse_jitter)]
     pub jitter: Option<f32>,
+    /// Mirror each training mesh (x -> -x, after its rotation) with probability 1/2: a mirror
+    /// image holds the same parts, so the model sees poses and builds of both hands (default:
+    /// off).
+    #[arg(long)]
+    pub mirror: bool,
     /// Keep the sign of every eigenvector column (default: each flipped with probability 1/2).
     #[arg(long)]
     pub no_eigen_flip: bool,
@@ -158,6 +163,7 @@ impl TrainArgs {
             warp: self.warp.unwrap_or(0.0),
             tilt: self.tilt.unwrap_or(0.0),
             jitter: self.jitter.unwrap_or(0.0),
+            mirror: self.mirror,
         };
         (!s.is_identity()).then_some(s)
     }
@@ -189,6 +195,7 @@ impl TrainArgs {
             || self.warp.is_some()
             || self.tilt.is_some()
             || self.jitter.is_some()
+            || self.mirror
     }
 }
 
