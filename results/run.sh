@@ -572,6 +572,28 @@ cp "$WORK/runs/human_seg_wide/metrics.jsonl" "$WORK/runs/human_b128/metrics.json
 #     "$WORK/runs/human_sdf_fd_s0/last" "$WORK/runs/human_sdf_fd_s1/last"
 #   (scored as the PRINCIPAL AXES loop above, with --data "$WORK/prep/human_sdf_fd")
 #
+# MIRRORING AND A GEOMETRIC SIGNATURE for the two small members (session 34, met at 3e3bf32 /
+# 70cd9d3, -j 1, side by side, ~35-50 s an epoch), neither chosen: `--mirror` (stopped at epoch 27,
+# within a few tenths of the replicas as trained) and a heat kernel signature over the cotangent
+# Laplacian appended after the shipped columns (examples/append_geo_hks): the trio with the wide
+# replica 86.05 / 86.06 / 86.33 against 88.38 / 88.34 / 88.14. Every figure and command:
+# results/human_seg/mirror_geo_hks_validation.txt.
+#   "$MET" train --data "$WORK/prep/human_e32_h16_b128_fd" --val-split val_adobe "${e32[@]}" "${base[@]}" \
+#     --mirror --stop-at 43 --out "$WORK/runs/human_mirror_fd_s0"      # stopped at 27
+#   "$MET" train --data "$WORK/prep/human_e32_h16_b128_fd" --val-split val_adobe "${e32[@]}" "${base1[@]}" \
+#     --mirror --stop-at 38 --out "$WORK/runs/human_mirror_fd_s1"      # stopped at 27
+#   cargo build --release --example append_geo_hks
+#   target/release/examples/append_geo_hks --data "$WORK/prep/human_e32_h16_b128" --out "$WORK/prep/human_geo"
+#   target/release/examples/split_family --data "$WORK/prep/human_geo" --out "$WORK/prep/human_geo_fd" \
+#     --prefix adobe__ --name val_adobe
+#   "$MET" train --data "$WORK/prep/human_geo_fd" --val-split val_adobe "${e32[@]}" "${base[@]}" --stop-at 43 \
+#     --out "$WORK/runs/human_geo_fd_s0"
+#   "$MET" train --data "$WORK/prep/human_geo_fd" --val-split val_adobe "${e32[@]}" "${base1[@]}" --stop-at 38 \
+#     --out "$WORK/runs/human_geo_fd_s1"
+#   target/release/examples/make_ensemble --out "$WORK/runs/human_geo_fd_trio" "$WORK/runs/human_e32_fd_wide/epochs/049" \
+#     "$WORK/runs/human_geo_fd_s0/last" "$WORK/runs/human_geo_fd_s1/last"
+#   (scored as the PRINCIPAL AXES loop above, with --data "$WORK/prep/human_geo_fd")
+#
 # THE WIDER MEMBER ON HKS DATA (met at d952aee, -j 1, side by side, ~70-110 s an epoch), not
 # chosen: the wider recipe above on human_e32_h16_fd (val_adobe) and human_e32_h16, stopped at
 # 49 as shipped. As trained it beats its replica without the signature (val_adobe, mean of
