@@ -950,6 +950,17 @@ cp "$WORK/runs/human_seg_b128_s1/metrics.jsonl" results/human_seg/metrics_member
 #     "$WORK/runs/coseg_aliens_sdf_v40_s0/last" "$WORK/runs/coseg_aliens_sdf_v40_s1/last"
 #   "$MET" eval --data "$WORK/prep/coseg_aliens_h16_sdf_v40" --split val --model "$WORK/runs/aliens_sdf_v40_pair" \
 #     --smooth 64 --smooth-crease 0.1 --cut 16 --cut-convex 0        (A3: g3_grid above, aliens creases)
+#   Rule Q2 (session 34, met at 2cc2782): the two --sdf members beside the shipped pair's V40
+#   counterparts (retrained: equal to session 25's E and E1 bit for bit), 99.47% against 99.35%:
+#   for s in 0 1; do
+#     "$MET" train --data "$WORK/prep/coseg_aliens_h16_v40" --out "$WORK/runs/coseg_aliens_v40_E$s" \
+#       --preset small --lr 5e-4 --batch-size 4 --micro-batch 2 --schedule cosine --seed $s "${v40[@]}"
+#   done
+#   target/release/examples/make_ensemble --out "$WORK/runs/aliens_v40_quartet" \
+#     "$WORK/runs/coseg_aliens_sdf_v40_s0/last" "$WORK/runs/coseg_aliens_sdf_v40_s1/last" \
+#     "$WORK/runs/coseg_aliens_v40_E0/last" "$WORK/runs/coseg_aliens_v40_E1/last"
+#   "$MET" eval --data "$WORK/prep/coseg_aliens_h16_sdf_v40" --split val --model "$WORK/runs/aliens_v40_quartet" \
+#     --smooth 64 --smooth-crease 0.1 --cut 16 --cut-convex 0
 #   "$MET" prep "$DATA/coseg_chairs" -o "$WORK/prep/coseg_chairs_sdf" --sdf
 #   target/release/examples/append_crease --data "$WORK/prep/coseg_chairs" --out "$WORK/prep/coseg_chairs_folds"
 #   for d in sdf folds; do
