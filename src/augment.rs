@@ -86,9 +86,10 @@ pub struct AugmentSettings {
     /// per coordinate (0: none; [`jitter`]): other tessellations and surface noise.
     #[serde(default)]
     pub jitter: f32,
-    /// Each mesh mirrored ([`mirror`], x -> -x after the rotation) with probability 1/2: the
-    /// mirror image of a chair, a vase or a body holds the same parts, and a reflection
-    /// about a vertical plane is a pose no rotation about the up axis gives.
+    /// Last of all, each mesh mirrored ([`mirror`], x -> -x) with probability 1/2: the mirror
+    /// image of a chair, a vase or a body holds the same parts. For a shape that is nearly its
+    /// own mirror image this is nearly another turn about the up axis, so it adds little there
+    /// (results/human_seg/mirror_geo_hks_validation.txt).
     #[serde(default)]
     pub mirror: bool,
 }
