@@ -593,6 +593,11 @@ cp "$WORK/runs/human_seg_wide/metrics.jsonl" "$WORK/runs/human_b128/metrics.json
 #   target/release/examples/make_ensemble --out "$WORK/runs/human_geo_fd_trio" "$WORK/runs/human_e32_fd_wide/epochs/049" \
 #     "$WORK/runs/human_geo_fd_s0/last" "$WORK/runs/human_geo_fd_s1/last"
 #   (scored as the PRINCIPAL AXES loop above, with --data "$WORK/prep/human_geo_fd")
+#   Label smoothing (rule L1): 88.25 / 88.24 / 88.06, not chosen:
+#   "$MET" train --data "$WORK/prep/human_e32_h16_b128_fd" --val-split val_adobe "${e32[@]}" "${base[@]}" \
+#     --label-smoothing 0.1 --stop-at 43 --out "$WORK/runs/human_ls_fd_s0"
+#   "$MET" train --data "$WORK/prep/human_e32_h16_b128_fd" --val-split val_adobe "${e32[@]}" "${base1[@]}" \
+#     --label-smoothing 0.1 --stop-at 38 --out "$WORK/runs/human_ls_fd_s1"
 #
 # THE WIDER MEMBER ON HKS DATA (met at d952aee, -j 1, side by side, ~70-110 s an epoch), not
 # chosen: the wider recipe above on human_e32_h16_fd (val_adobe) and human_e32_h16, stopped at
