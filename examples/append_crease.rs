@@ -12,9 +12,8 @@
 //! the most concave fold, the mean fold and the most convex fold (0 for a face with no
 //! neighbour). Rotations and scaling leave them unchanged; `--stretch` does not recompute them.
 
-use clap::Parser;
+use clap::Parser as _;
 use met::bundle::Bundle;
-use std::path::PathBuf;
 
 #[path = "common/append.rs"]
 mod append;
@@ -22,20 +21,9 @@ mod append;
 /// Columns appended to each row.
 const FOLD_COLUMNS: usize = 3;
 
-#[derive(Parser)]
-struct Args {
-    /// Prepared data set (`met prep` output, without `--sdf`).
-    #[arg(long)]
-    data: PathBuf,
-    /// Folder of the new data set (created; must not hold a manifest).
-    #[arg(long)]
-    out: PathBuf,
-}
-
 fn main() -> anyhow::Result<()> {
-    let a = Args::parse();
-    // The signature's columns come before the diameter's: appending after it would misname them.
-    let refuse = |s: &met::prep::PrepSettings| (s.sdf > 0).then_some("has a shape diameter column");
+    let a = append::Args::parse();
+    let refuse = append::refuse_diameter;
     let counted = (FOLD_COLUMNS, append::CountedAs::Signature);
     append::append_columns(&a.data, &a.out, refuse, counted, fold_table)
 }

@@ -16,14 +16,12 @@
 //! HKS_t(v) = sum_k exp(-lambda_k t) phi_k(v)^2 over the 128 smallest non-zero eigenpairs, at the
 //! 16 times of `met::features::hks::times`; a face takes the mean of its corners, and each
 //! column is divided by its area-weighted mean over the faces (scale-free). Written by hand:
-//! no crate builds a cotangent Laplacian; the dense eigensolver is faer's (a simplified mesh
+//! no crate builds a cotangent Laplacian; the dense eigensolver is the library's (faer's) (a simplified mesh
 //! has at most ~1,300 vertices).
 
-use clap::Parser;
-use faer::dyn_stack::{MemBuffer, MemStack};
-use faer::{Mat, Par};
+use clap::Parser as _;
+use faer::Mat;
 use met::bundle::Bundle;
-use std::path::PathBuf;
 
 #[path = "common/append.rs"]
 mod append;
@@ -33,20 +31,9 @@ const COLUMNS: usize = 16;
 /// Eigenpairs summed over (the human set's `--hks-basis`).
 const BASIS: usize = 128;
 
-#[derive(Parser)]
-struct Args {
-    /// Prepared data set (`met prep` output, without `--sdf`).
-    #[arg(long)]
-    data: PathBuf,
-    /// Folder of the new data set (created; must not hold a manifest).
-    #[arg(long)]
-    out: PathBuf,
-}
-
 fn main() -> anyhow::Result<()> {
-    let a = Args::parse();
-    // The signature's columns come before the diameter's: appending after it would misname them.
-    let refuse = |s: &met::prep::PrepSettings| (s.sdf > 0).then_some("has a shape diameter column");
+    let a = append::Args::parse();
+    let refuse = append::refuse_diameter;
     let counted = (COLUMNS, append::CountedAs::Signature);
     append::append_columns(&a.data, &a.out, refuse, counted, |b| {
         signature_table(b).unwrap_or_else(|| ones_table(b))
@@ -131,7 +118,7 @@ fn signature_table(b: &Bundle) -> Option<Vec<f32>> {
     let a = Mat::<f64>::from_fn(nv, nv, |i, j| {
         stiffness[(i, j)] * inv_sqrt_mass[i] * inv_sqrt_mass[j]
     });
-    let (values, vectors) = symmetric_eigen(&a)?;
+    let (values, vectors) = met::features::eigen::symmetric_eigen(&a).ok()?;
     let top = values.iter().copied().fold(0.0f64, f64::max);
     // The null space (one constant per component) is left out, as the dual-graph signature's.
     let kept: Vec<usize> = (0..nv)
@@ -180,28 +167,4 @@ fn signature_table(b: &Bundle) -> Option<Vec<f32>> {
         }
     }
     table.iter().all(|x| x.is_finite()).then_some(table)
-}
-
-/// Eigenvalues (ascending) and unit eigenvectors (columns) of a symmetric matrix.
-fn symmetric_eigen(a: &Mat<f64>) -> Option<(Vec<f64>, Mat<f64>)> {
-    let n = a.nrows();
-    let mut s = faer::diag::Diag::<f64>::zeros(n);
-    let mut u = Mat::<f64>::zeros(n, n);
-    let par = Par::Seq;
-    let mut buf = MemBuffer::new(faer::linalg::evd::self_adjoint_evd_scratch::<f64>(
-        n,
-        faer::linalg::evd::ComputeEigenvectors::Yes,
-        par,
-        Default::default(),
-    ));
-    faer::linalg::evd::self_adjoint_evd(
-        a.as_ref(),
-        s.as_mut(),
-        Some(u.as_mut()),
-        par,
-        MemStack::new(&mut buf),
-        Default::default(),
-    )
-    .ok()?;
-    Some(((0..n).map(|j| s[j]).collect(), u))
 }

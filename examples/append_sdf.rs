@@ -11,25 +11,14 @@
 //! trained S1 on the same columns counted as one more signature column, `hks` 17; the models
 //! read the same numbers either way.)
 
-use clap::Parser;
+use clap::Parser as _;
 use met::bundle::Bundle;
-use std::path::PathBuf;
 
 #[path = "common/append.rs"]
 mod append;
 
-#[derive(Parser)]
-struct Args {
-    /// Prepared data set (`met prep` output).
-    #[arg(long)]
-    data: PathBuf,
-    /// Folder of the new data set (created; must not hold a manifest).
-    #[arg(long)]
-    out: PathBuf,
-}
-
 fn main() -> anyhow::Result<()> {
-    let a = Args::parse();
+    let a = append::Args::parse();
     let refuse =
         |s: &met::prep::PrepSettings| (s.sdf > 0).then_some("has a shape diameter already");
     let counted = (1, append::CountedAs::Diameter);

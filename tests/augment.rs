@@ -126,6 +126,17 @@ fn augmentation_is_one_rigid_motion_and_scale() {
     }
 }
 
+/// (v2 - v1) x (v3 - v1) of a feature row's corners (columns 0..9).
+fn corner_cross(r: &[f32]) -> [f32; 3] {
+    let u = [0, 1, 2].map(|k| r[3 + k] - r[k]);
+    let w = [0, 1, 2].map(|k| r[6 + k] - r[k]);
+    [
+        u[1] * w[2] - u[2] * w[1],
+        u[2] * w[0] - u[0] * w[2],
+        u[0] * w[1] - u[1] * w[0],
+    ]
+}
+
 /// Turns one more augmentation flag on.
 type AddFlag = fn(&mut AugmentSettings);
 
@@ -137,13 +148,7 @@ fn augmentation_keeps_normals_and_eigenvector_columns() {
     let d = orig.feature_dim();
     let check = |b: &Bundle| {
         for r in b.features.chunks_exact(d).take(b.num_faces()) {
-            let u = [0, 1, 2].map(|k| r[3 + k] - r[k]);
-            let w = [0, 1, 2].map(|k| r[6 + k] - r[k]);
-            let c = [
-                u[1] * w[2] - u[2] * w[1],
-                u[2] * w[0] - u[0] * w[2],
-                u[0] * w[1] - u[1] * w[0],
-            ];
+            let c = corner_cross(r);
             let len = (c[0] * c[0] + c[1] * c[1] + c[2] * c[2]).sqrt();
             let n = &r[9..12];
             let nl = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
@@ -326,13 +331,7 @@ fn mirror_flips_half_the_meshes_after_the_same_draws() {
             flipped += 1;
         }
         for r in with.features.chunks_exact(d).take(with.num_faces()) {
-            let u = [0, 1, 2].map(|k| r[3 + k] - r[k]);
-            let w = [0, 1, 2].map(|k| r[6 + k] - r[k]);
-            let c = [
-                u[1] * w[2] - u[2] * w[1],
-                u[2] * w[0] - u[0] * w[2],
-                u[0] * w[1] - u[1] * w[0],
-            ];
+            let c = corner_cross(r);
             let dot: f32 = (0..3).map(|k| c[k] * r[9 + k]).sum();
             assert!(dot >= 0.0, "seed {seed}: a face winds against its normal");
         }

@@ -4,11 +4,29 @@
 // Each example counts its columns one way, so the other variant is unused there.
 #![allow(dead_code)]
 
+use clap::Parser;
 use met::bundle::Bundle;
 use met::prep::manifest::{Manifest, MANIFEST_FILE};
 use met::prep::PrepSettings;
 use rayon::prelude::*;
-use std::path::Path;
+use std::path::{Path, PathBuf};
+
+/// The flags of every `append_*` example.
+#[derive(Parser)]
+pub struct Args {
+    /// Prepared data set (`met prep` output).
+    #[arg(long)]
+    pub data: PathBuf,
+    /// Folder of the new data set (created; must not hold a manifest).
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+/// Refuses data with a shape diameter: the signature's columns come before the diameter's, so
+/// signature columns appended after it would misname them.
+pub fn refuse_diameter(s: &PrepSettings) -> Option<&'static str> {
+    (s.sdf > 0).then_some("has a shape diameter column")
+}
 
 /// Where the appended columns are counted in the bundle metadata and the manifest's settings.
 #[derive(Clone, Copy)]

@@ -118,7 +118,18 @@ fn canonical_sign(x: &mut [f64]) {
 
 fn dense(lap: &Laplacian, k: usize) -> crate::Result<(Vec<f64>, Vec<Vec<f64>>)> {
     let n = lap.dim();
-    let m = lap.dense_deflated(3.0);
+    let (s, u) = symmetric_eigen(&lap.dense_deflated(3.0))?;
+    let values = s[..k].to_vec();
+    let columns = (0..k)
+        .map(|j| (0..n).map(|i| u[(i, j)]).collect())
+        .collect();
+    Ok((values, columns))
+}
+
+/// Every eigenvalue of the symmetric matrix `m` ([n, n]), nondecreasing, and the unit
+/// eigenvectors as the columns of the second matrix (faer, single-threaded).
+pub fn symmetric_eigen(m: &Mat<f64>) -> crate::Result<(Vec<f64>, Mat<f64>)> {
+    let n = m.nrows();
     let mut s = faer::diag::Diag::<f64>::zeros(n);
     let mut u = Mat::<f64>::zeros(n, n);
     let par = Par::Seq;
@@ -138,11 +149,7 @@ fn dense(lap: &Laplacian, k: usize) -> crate::Result<(Vec<f64>, Vec<Vec<f64>>)> 
     )
     .map_err(|e| crate::Error::invalid(format!("dense Laplacian eigensolver failed: {e:?}")))?;
     // faer returns eigenvalues in nondecreasing order.
-    let values = (0..k).map(|j| s[j]).collect();
-    let columns = (0..k)
-        .map(|j| (0..n).map(|i| u[(i, j)]).collect())
-        .collect();
-    Ok((values, columns))
+    Ok(((0..n).map(|j| s[j]).collect(), u))
 }
 
 pub static APPLIES: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
