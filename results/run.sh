@@ -599,6 +599,20 @@ cp "$WORK/runs/human_seg_wide/metrics.jsonl" "$WORK/runs/human_b128/metrics.json
 #   "$MET" train --data "$WORK/prep/human_e32_h16_b128_fd" --val-split val_adobe "${e32[@]}" "${base1[@]}" \
 #     --label-smoothing 0.1 --stop-at 38 --out "$WORK/runs/human_ls_fd_s1"
 #
+# INTRINSIC MEMBERS (rule X1, session 35, met at 5aae1a4, -j 1, side by side, ~44 s an epoch), not
+# chosen: the small seed-0 recipe reading no coordinates or normal (skip_columns 12: eigenvectors
+# and signature; 44: the signature alone) as a fourth member beside the trio's replicas: 87.91 and
+# 87.84 (mean of as given, --turn axes, --turn any), both 85.21, against 88.29. Every figure:
+# results/human_seg/intrinsic_validation.txt.
+#   for k in 12 44; do
+#     "$MET" train --data "$WORK/prep/human_e32_h16_b128_fd" --val-split val_adobe --rotate up --stretch 0.15 \
+#       --epochs 100 -j 1 "${base[@]}" --config "{\"dropout\": 0.3, \"skip_columns\": $k}" --stop-at 43 \
+#       --out "$WORK/runs/human_skip${k}_fd_s0"
+#   done
+#   target/release/examples/make_ensemble --out "$WORK/runs/human_skip12_quartet" "$WORK/runs/human_e32_fd_wide/epochs/049" \
+#     "$WORK/runs/human_b128_fd_s0/last" "$WORK/runs/human_b128_fd_s1/last" "$WORK/runs/human_skip12_fd_s0/last"
+#   (scored as the PRINCIPAL AXES loop above, with --data "$WORK/prep/human_e32_h16_b128_fd")
+#
 # THE WIDER MEMBER ON HKS DATA (met at d952aee, -j 1, side by side, ~70-110 s an epoch), not
 # chosen: the wider recipe above on human_e32_h16_fd (val_adobe) and human_e32_h16, stopped at
 # 49 as shipped. As trained it beats its replica without the signature (val_adobe, mean of
