@@ -1,7 +1,8 @@
 //! `met train` flags that a run keeps: --stop-at ends a run early as an interruption would,
 //! --keep-epochs keeps each epoch's model, and --resume continues with the run's own batch
 //! size, micro-batch, lr and epoch count unless a flag overrides them, and with its own seed,
-//! schedule, augmentation, label smoothing and teacher (a flag asking for others is refused).
+//! schedule, augmentation, label smoothing, teacher and groups (a flag asking for others is
+//! refused).
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -404,4 +405,73 @@ fn teacher_targets_enter_the_loss_and_resume_keeps_them() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{err}");
     assert!(err.contains("--distill"), "{err}");
+}
+
+/// `--groups` draws the training meshes by group: the run keeps the grouping and its cap on
+/// --resume and refuses another cap; a file naming no training mesh is refused in one line
+/// naming the file.
+#[test]
+fn groups_are_kept_on_resume_and_a_file_of_no_training_mesh_is_refused() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (data, run) = prepared_vases_mini(tmp.path());
+    let (d, r) = (data.to_str().unwrap(), run.to_str().unwrap());
+    let fixture = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("fixtures/vases_mini/train");
+    let mut groups = serde_json::Map::new();
+    for entry in std::fs::read_dir(fixture).unwrap() {
+        let name = entry.unwrap().file_name().into_string().unwrap();
+        // Every training vase in one group but 0001, which stands alone.
+        let group = if name.starts_with("0001") { "a" } else { "b" };
+        groups.insert(format!("train/{name}"), group.into());
+    }
+    let file = tmp.path().join("groups.json");
+    std::fs::write(&file, serde_json::Value::Object(groups).to_string()).unwrap();
+    let f = file.to_str().unwrap();
+    let common = [
+        "train",
+        "--data",
+        d,
+        "--out",
+        r,
+        "--epochs",
+        "2",
+        "--batch-size",
+        "2",
+    ];
+    let mut first = common.to_vec();
+    first.extend(["--groups", f, "--group-cap", "2", "--stop-at", "1"]);
+    met(&first);
+    let s = state(&run);
+    assert_eq!(s["balance"]["cap"], 2);
+    assert_eq!(s["balance"]["groups"]["train/0001.obj"], "a");
+    let mut resume = common.to_vec();
+    resume.push("--resume");
+    let mut other_cap = resume.clone();
+    other_cap.extend(["--groups", f, "--group-cap", "3"]);
+    let err = met_refused(&other_cap);
+    assert!(err.contains("--group-cap"), "{err}");
+    let mut same = resume.clone();
+    same.extend(["--groups", f]);
+    met(&same);
+    let s2 = state(&run);
+    assert_eq!(
+        (s2["epoch"].as_u64(), &s2["balance"]),
+        (Some(2), &s["balance"])
+    );
+    std::fs::write(&file, r#"{"train/nope.obj": "a"}"#).unwrap();
+    let out = tmp.path().join("r2");
+    let err = met_refused(&[
+        "train",
+        "--data",
+        d,
+        "--out",
+        out.to_str().unwrap(),
+        "--groups",
+        f,
+    ]);
+    assert!(
+        err.contains("groups.json")
+            && err.contains("names none")
+            && err.trim().lines().count() == 1,
+        "{err}"
+    );
 }

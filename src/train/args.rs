@@ -91,6 +91,18 @@ pub struct TrainArgs {
     /// training set's) [default: none; with --resume: the run's].
     #[arg(long, value_name = "SPLIT")]
     pub val_split: Option<String>,
+    /// Draw the training meshes by group: FILE is a JSON object of mesh source (as in the
+    /// manifest, e.g. "train/faust__tr_reg_000.obj") -> group name (e.g. the person), and a
+    /// group of s training meshes counts as min(s, --group-cap) meshes, so many scans of one
+    /// person do not outweigh people with few. Each epoch is then as many weighted draws, with
+    /// replacement, as there are training meshes; a mesh not listed is a group of its own
+    /// [default: none, every mesh once an epoch; with --resume: the run's].
+    #[arg(long, value_name = "FILE")]
+    pub groups: Option<PathBuf>,
+    /// With --groups: the most meshes a group counts as [default: 1, every group equally
+    /// often; with --resume: the run's].
+    #[arg(long, value_name = "N", requires = "groups")]
+    pub group_cap: Option<usize>,
     /// Train on the meshes as prepared (no rotation, scaling, translation, sign flips).
     #[arg(long)]
     pub no_augment: bool,

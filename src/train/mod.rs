@@ -7,6 +7,7 @@
 //! so a killed run keeps the previous complete one, and `--resume` continues from `last/`.
 
 mod args;
+pub mod balance;
 pub mod optim;
 mod settings;
 mod state;
@@ -24,10 +25,10 @@ use crate::error::{Error, Result};
 use crate::metrics::{MeshPrediction, Metrics};
 use crate::model::MeT;
 use crate::parallel::Workers;
+use balance::Balance;
 use candle_core::{DType, Device};
 use candle_nn::{VarBuilder, VarMap};
 use optim::{AdamW, AdamWParams, Schedule};
-use rand::seq::SliceRandom;
 use rand::SeedableRng;
 use settings::{
     batching_and_optimiser, check_args, model_config, refuse_changed_settings, run_epochs,
@@ -108,6 +109,10 @@ struct Run<'a> {
     distill: Option<Distillation>,
     /// Its targets, made once the training meshes are known.
     teacher: Option<Teacher>,
+    /// `--groups` and `--group-cap` (the run's, with --resume).
+    balance: Option<Balance>,
+    /// Draw weight of each of `train_idx` under `balance`.
+    draw_weights: Option<Vec<f64>>,
     history: Vec<EpochMetrics>,
     /// Best score so far (the one in `best/`).
     best: Option<f64>,
@@ -184,6 +189,8 @@ impl<'a> Run<'a> {
             label_smoothing: args.label_smoothing.unwrap_or(0.0),
             distill: args.distillation(),
             teacher: None,
+            balance: None,
+            draw_weights: None,
             history: Vec::new(),
             best: None,
             start_epoch: 0,
@@ -196,6 +203,7 @@ impl<'a> Run<'a> {
             None => crate::model::seeded_init(&run.varmap, run.seed)?,
         }
         run.split(resumed.as_ref())?;
+        run.set_balance(resumed.as_ref())?;
         if run.start_epoch >= run.epochs {
             eprintln!(
                 "met: {} already has {} epochs (--epochs {}); nothing to do",
@@ -266,6 +274,29 @@ impl<'a> Run<'a> {
         Ok(())
     }
 
+    /// The run's `--groups` (read now, or the resumed run's) and the training meshes' draw
+    /// weights under it.
+    /// Sources of the training meshes, in `train_idx` order.
+    fn training_sources(&self) -> Vec<&str> {
+        self.train_idx
+            .iter()
+            .map(|&i| self.samples[i].bundle.meta.source.as_str())
+            .collect()
+    }
+
+    fn set_balance(&mut self, resumed: Option<&TrainState>) -> Result<()> {
+        let sources = self.training_sources();
+        let balance = balance::resolve(
+            self.args.groups.as_deref(),
+            self.args.group_cap,
+            resumed.map(|st| st.balance.as_ref()),
+            &sources,
+        )?;
+        let weights = balance.as_ref().map(|b| b.weights(&sources));
+        (self.balance, self.draw_weights) = (balance, weights);
+        Ok(())
+    }
+
     /// How the validation meshes relate to the training meshes, for `announce`: a
     /// `--val-split` may list meshes of the training split too (to train on every mesh and keep
     /// `last/`), and then they are not held out.
@@ -326,6 +357,14 @@ impl<'a> Run<'a> {
             self.info.attention,
             self.workers.jobs()
         );
+        if let Some(b) = &self.balance {
+            let sources = self.training_sources();
+            eprintln!(
+                "met: drawing the training meshes by group: {} groups, each counting as at most {} meshes",
+                b.group_count(&sources),
+                b.cap
+            );
+        }
     }
 
     fn steps_per_epoch(&self) -> u64 {
@@ -337,8 +376,7 @@ impl<'a> Run<'a> {
         let t0 = Instant::now();
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(self.seed);
         rng.set_stream(epoch as u64);
-        let mut order = self.train_idx.clone();
-        order.shuffle(&mut rng);
+        let order = balance::epoch_order(&self.train_idx, self.draw_weights.as_deref(), &mut rng)?;
         let (train_loss, train_acc) = self.train_epoch(&order, epoch)?;
         let train_secs = t0.elapsed().as_secs_f64();
         let (val_loss, val_acc) = self.validate()?;
@@ -430,6 +468,7 @@ impl<'a> Run<'a> {
             epochs: Some(self.epochs),
             label_smoothing: self.label_smoothing,
             distill: self.distill.clone(),
+            balance: self.balance.clone(),
         };
         // metrics.jsonl first: a kill before `last/` is replaced re-runs this epoch and
         // `read_history` drops the line again.

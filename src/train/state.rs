@@ -1,6 +1,7 @@
 //! What a run folder records besides the weights: `state.json` of a checkpoint and the lines of
 //! `metrics.jsonl`.
 
+use super::balance::Balance;
 use super::optim::{AdamWParams, Schedule};
 use super::teacher::Distillation;
 use crate::augment::AugmentSettings;
@@ -42,6 +43,9 @@ pub struct TrainState {
     /// `--teacher` and its settings (runs from before it, or without: none).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub distill: Option<Distillation>,
+    /// `--groups` and `--group-cap` (runs from before them, or without: none).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub balance: Option<Balance>,
 }
 
 /// One line of `metrics.jsonl`.
