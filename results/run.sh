@@ -613,6 +613,41 @@ cp "$WORK/runs/human_seg_wide/metrics.jsonl" "$WORK/runs/human_b128/metrics.json
 #     "$WORK/runs/human_b128_fd_s0/last" "$WORK/runs/human_b128_fd_s1/last" "$WORK/runs/human_skip12_fd_s0/last"
 #   (scored as the PRINCIPAL AXES loop above, with --data "$WORK/prep/human_e32_h16_b128_fd")
 #
+# A WIDE MEMBER ON THE 128-PAIR SIGNATURE as a fourth member (rule X2, session 35, met at 5aae1a4,
+# -j 1, ~95-115 s an epoch) and PERSON-BALANCED DRAWS for the two small members (rule B1, met at
+# 9188adc, `met train --groups`), neither chosen: trio + WH 87.71 / 87.70 / 87.48, hw + B0 + B1
+# 88.20 / 88.20 / 88.03, against 88.38 / 88.34 / 88.14. Every figure:
+# results/human_seg/wide_signature_member_validation.txt and results/human_seg/groups_validation.txt.
+#   "$MET" train --data "$WORK/prep/human_e32_h16_b128_fd" --val-split val_adobe --rotate up --stretch 0.15 \
+#     --epochs 100 -j 1 "${base[@]}" "${wide[@]}" --stop-at 49 --out "$WORK/runs/human_wide_b128_fd"
+#   target/release/examples/make_ensemble --out "$WORK/runs/human_x2_quartet" "$WORK/runs/human_e32_fd_wide/epochs/049" \
+#     "$WORK/runs/human_b128_fd_s0/last" "$WORK/runs/human_b128_fd_s1/last" "$WORK/runs/human_wide_b128_fd/last"
+#   person_groups "$yup" > "$WORK/human_groups.json"     (person_groups: below)
+#   "$MET" train "${e32bfd[@]}" "${base[@]}" --groups "$WORK/human_groups.json" --group-cap 10 --stop-at 43 \
+#     --out "$WORK/runs/human_groups_fd_s0"
+#   "$MET" train "${e32bfd[@]}" "${base1[@]}" --groups "$WORK/human_groups.json" --group-cap 10 --stop-at 38 \
+#     --out "$WORK/runs/human_groups_fd_s1"
+#   target/release/examples/make_ensemble --out "$WORK/runs/human_b1_trio" "$WORK/runs/human_e32_fd_wide/epochs/049" \
+#     "$WORK/runs/human_groups_fd_s0/last" "$WORK/runs/human_groups_fd_s1/last"
+#   (each scored as the PRINCIPAL AXES loop above, with --data "$WORK/prep/human_e32_h16_b128_fd")
+# The human_seg person groups, as JSON for --groups: FAUST by person (tr_reg_000-009 one person,
+# ...), SCAPE one person, MIT by animation sequence, each Adobe character alone. $1: the data folder.
+person_groups() {
+  local f n g sep=
+  printf '{'
+  for f in "$1"/train/*.obj; do
+    n=$(basename "$f" .obj)
+    case $n in
+      faust__tr_reg_*) g=faust_${n:14:2};;
+      scape__*) g=scape;;
+      MIT_animation__meshes_*) g=${n#MIT_animation__meshes_}; g=mit_${g%%__*};;
+      *) g=$n;;
+    esac
+    printf '%s"train/%s.obj": "%s"' "$sep" "$n" "$g"; sep=', '
+  done
+  echo '}'
+}
+#
 # THE WIDER MEMBER ON HKS DATA (met at d952aee, -j 1, side by side, ~70-110 s an epoch), not
 # chosen: the wider recipe above on human_e32_h16_fd (val_adobe) and human_e32_h16, stopped at
 # 49 as shipped. As trained it beats its replica without the signature (val_adobe, mean of
