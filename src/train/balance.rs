@@ -3,6 +3,8 @@
 //! others. A group of s training meshes counts as min(s, N) meshes: each of its meshes is
 //! drawn with weight min(s, N) / s. An epoch is then as many weighted draws, with
 //! replacement, as there are training meshes (its steps and schedule stay as without).
+//! A mesh drawn twice into one batch gets the same augmentation and dropout there both times
+//! (train::step seeds them by run seed, epoch, step and mesh); across batches the draws differ.
 
 use crate::error::{Error, Result};
 use rand::distr::weighted::WeightedIndex;
