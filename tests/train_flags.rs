@@ -35,6 +35,21 @@ fn state(run: &Path) -> serde_json::Value {
     serde_json::from_str(&text).unwrap()
 }
 
+/// `met train` on data `d` into run `r`, 2 epochs of batch 2: the flags the tests add to.
+fn two_epoch_run<'a>(d: &'a str, r: &'a str) -> [&'a str; 9] {
+    [
+        "train",
+        "--data",
+        d,
+        "--out",
+        r,
+        "--epochs",
+        "2",
+        "--batch-size",
+        "2",
+    ]
+}
+
 /// fixtures/vases_mini prepared into `dir`/data; returns (data, `dir`/run).
 fn prepared_vases_mini(dir: &Path) -> (PathBuf, PathBuf) {
     let fixture = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("fixtures/vases_mini");
@@ -181,17 +196,7 @@ fn val_split_validates_on_that_split_and_resume_keeps_it() {
             .unwrap();
     let test_split = manifest["splits"]["test"].as_array().unwrap().len();
     assert!(test_split > 0);
-    let common = [
-        "train",
-        "--data",
-        d,
-        "--out",
-        r,
-        "--epochs",
-        "2",
-        "--batch-size",
-        "2",
-    ];
+    let common = two_epoch_run(d, r);
     let mut first = common.to_vec();
     first.extend([
         "--val-split",
@@ -426,17 +431,7 @@ fn groups_are_kept_on_resume_and_a_file_of_no_training_mesh_is_refused() {
     let file = tmp.path().join("groups.json");
     std::fs::write(&file, serde_json::Value::Object(groups).to_string()).unwrap();
     let f = file.to_str().unwrap();
-    let common = [
-        "train",
-        "--data",
-        d,
-        "--out",
-        r,
-        "--epochs",
-        "2",
-        "--batch-size",
-        "2",
-    ];
+    let common = two_epoch_run(d, r);
     let mut first = common.to_vec();
     first.extend(["--groups", f, "--group-cap", "2", "--stop-at", "1"]);
     met(&first);

@@ -79,6 +79,12 @@ impl Balance {
             })
             .collect()
     }
+
+    /// The weighted draw of a position of `sources` (the training meshes), by [`Self::weights`].
+    pub fn draws(&self, sources: &[&str]) -> Result<WeightedIndex<f64>> {
+        WeightedIndex::new(self.weights(sources))
+            .map_err(|e| Error::invalid(format!("training-mesh weights: {e}")))
+    }
 }
 
 /// The run's grouping: `--groups FILE` (read against the training meshes' `sources`) with
@@ -109,23 +115,21 @@ pub fn resolve(
     Ok(run.cloned())
 }
 
-/// One epoch's order of the training meshes `train_idx`: shuffled, or with `weights` (one
-/// per entry of `train_idx`), `train_idx.len()` weighted draws with replacement.
+/// One epoch's order of the training meshes `train_idx`: shuffled, or with `draws` (of a
+/// position of `train_idx`, [`Balance::draws`]), `train_idx.len()` draws with replacement.
 pub fn epoch_order(
     train_idx: &[usize],
-    weights: Option<&[f64]>,
+    draws: Option<&WeightedIndex<f64>>,
     rng: &mut impl rand::Rng,
-) -> Result<Vec<usize>> {
-    let Some(weights) = weights else {
+) -> Vec<usize> {
+    let Some(draws) = draws else {
         let mut order = train_idx.to_vec();
         order.shuffle(rng);
-        return Ok(order);
+        return order;
     };
-    let draw = WeightedIndex::new(weights)
-        .map_err(|e| Error::invalid(format!("training-mesh weights: {e}")))?;
-    Ok((0..train_idx.len())
-        .map(|_| train_idx[draw.sample(rng)])
-        .collect())
+    (0..train_idx.len())
+        .map(|_| train_idx[draws.sample(rng)])
+        .collect()
 }
 
 #[cfg(test)]
@@ -182,10 +186,11 @@ mod tests {
             1.0,
             1.0,
         ];
+        let draws = WeightedIndex::new(w).unwrap();
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
         let mut counts = [0usize; 3];
         for _ in 0..3000 {
-            let order = epoch_order(&idx, Some(&w), &mut rng).unwrap();
+            let order = epoch_order(&idx, Some(&draws), &mut rng);
             assert_eq!(order.len(), idx.len());
             for i in order {
                 counts[match i {
@@ -208,7 +213,7 @@ mod tests {
         let mut b = a.clone();
         let mut expected = idx.clone();
         expected.shuffle(&mut b);
-        assert_eq!(epoch_order(&idx, None, &mut a).unwrap(), expected);
+        assert_eq!(epoch_order(&idx, None, &mut a), expected);
     }
 
     #[test]

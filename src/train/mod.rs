@@ -29,6 +29,7 @@ use balance::Balance;
 use candle_core::{DType, Device};
 use candle_nn::{VarBuilder, VarMap};
 use optim::{AdamW, AdamWParams, Schedule};
+use rand::distr::weighted::WeightedIndex;
 use rand::SeedableRng;
 use settings::{
     batching_and_optimiser, check_args, model_config, refuse_changed_settings, run_epochs,
@@ -111,8 +112,8 @@ struct Run<'a> {
     teacher: Option<Teacher>,
     /// `--groups` and `--group-cap` (the run's, with --resume).
     balance: Option<Balance>,
-    /// Draw weight of each of `train_idx` under `balance`.
-    draw_weights: Option<Vec<f64>>,
+    /// The weighted draw of a position of `train_idx` under `balance` (built once).
+    draws: Option<WeightedIndex<f64>>,
     history: Vec<EpochMetrics>,
     /// Best score so far (the one in `best/`).
     best: Option<f64>,
@@ -190,7 +191,7 @@ impl<'a> Run<'a> {
             distill: args.distillation(),
             teacher: None,
             balance: None,
-            draw_weights: None,
+            draws: None,
             history: Vec::new(),
             best: None,
             start_epoch: 0,
@@ -274,8 +275,6 @@ impl<'a> Run<'a> {
         Ok(())
     }
 
-    /// The run's `--groups` (read now, or the resumed run's) and the training meshes' draw
-    /// weights under it.
     /// Sources of the training meshes, in `train_idx` order.
     fn training_sources(&self) -> Vec<&str> {
         self.train_idx
@@ -284,6 +283,8 @@ impl<'a> Run<'a> {
             .collect()
     }
 
+    /// The run's `--groups` (read now, or the resumed run's) and the draws of the training
+    /// meshes under it.
     fn set_balance(&mut self, resumed: Option<&TrainState>) -> Result<()> {
         let sources = self.training_sources();
         let balance = balance::resolve(
@@ -292,8 +293,8 @@ impl<'a> Run<'a> {
             resumed.map(|st| st.balance.as_ref()),
             &sources,
         )?;
-        let weights = balance.as_ref().map(|b| b.weights(&sources));
-        (self.balance, self.draw_weights) = (balance, weights);
+        let draws = balance.as_ref().map(|b| b.draws(&sources)).transpose()?;
+        (self.balance, self.draws) = (balance, draws);
         Ok(())
     }
 
@@ -301,11 +302,8 @@ impl<'a> Run<'a> {
     /// `--val-split` may list meshes of the training split too (to train on every mesh and keep
     /// `last/`), and then they are not held out.
     fn validation_summary(&self) -> String {
-        let training: std::collections::HashSet<&str> = self
-            .train_idx
-            .iter()
-            .map(|&i| self.samples[i].bundle.meta.source.as_str())
-            .collect();
+        let training: std::collections::HashSet<&str> =
+            self.training_sources().into_iter().collect();
         let shared = self
             .validation
             .iter()
@@ -376,7 +374,7 @@ impl<'a> Run<'a> {
         let t0 = Instant::now();
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(self.seed);
         rng.set_stream(epoch as u64);
-        let order = balance::epoch_order(&self.train_idx, self.draw_weights.as_deref(), &mut rng)?;
+        let order = balance::epoch_order(&self.train_idx, self.draws.as_ref(), &mut rng);
         let (train_loss, train_acc) = self.train_epoch(&order, epoch)?;
         let train_secs = t0.elapsed().as_secs_f64();
         let (val_loss, val_acc) = self.validate()?;
