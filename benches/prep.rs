@@ -46,6 +46,7 @@ fn main() {
             hks: 0,
             hks_basis: 0,
             sdf: false,
+            standardise: Default::default(),
             jobs,
             force: true,
         };

@@ -340,6 +340,9 @@ fn prep_line(prep: &crate::prep::PrepSettings) -> String {
     if prep.lambda != d.lambda {
         flags.push(format!("--lambda {}", prep.lambda));
     }
+    if prep.standardise != d.standardise {
+        flags.push(format!("--standardise {}", prep.standardise.name()));
+    }
     if flags.is_empty() {
         String::new()
     } else {

@@ -5,6 +5,7 @@
 //! never stored: they are rebuilt from `neighbors`, `cluster` and `valid` when a batch is built.
 
 use crate::error::{Error, Result};
+use crate::features::standardise::Standardise;
 use crate::limits::{MAX_BUNDLE_BYTES, MAX_CLASSES, MAX_EIGENVECTORS, MAX_FACES, MAX_HKS, MAX_SDF};
 use safetensors::tensor::{Dtype, SafeTensors, TensorView};
 use std::collections::HashMap;
@@ -36,6 +37,10 @@ pub struct BundleMeta {
     /// S > 0).
     #[serde(default)]
     pub sdf: usize,
+    /// How the coordinates were standardised (metadata `standardise`, written only when not
+    /// the bounding box's).
+    #[serde(default)]
+    pub standardise: Standardise,
 }
 
 /// One prepared mesh. Row-major flat buffers; shapes in the field docs.
@@ -258,6 +263,8 @@ impl Bundle {
         let m = &self.meta;
         let hks = (m.hks > 0).then(|| ("hks", m.hks.to_string()));
         let sdf = (m.sdf > 0).then(|| ("sdf", m.sdf.to_string()));
+        let standardise =
+            (!m.standardise.is_bbox()).then(|| ("standardise", m.standardise.name().to_string()));
         let meta: HashMap<String, String> = [
             ("format", FORMAT.to_string()),
             ("version", m.version.to_string()),
@@ -272,6 +279,7 @@ impl Bundle {
         .into_iter()
         .chain(hks)
         .chain(sdf)
+        .chain(standardise)
         .map(|(a, b)| (a.to_string(), b))
         .collect();
         safetensors::serialize(views, Some(meta))
@@ -322,6 +330,15 @@ impl Bundle {
                 num("sdf")?
             } else {
                 0
+            },
+            standardise: match md.get("standardise").map(String::as_str) {
+                None | Some("bbox") => Standardise::Bbox,
+                Some("area") => Standardise::Area,
+                Some(other) => {
+                    return Err(bad(format!(
+                        "metadata `standardise` is `{other}`, not bbox or area"
+                    )))
+                }
             },
         };
         if meta.version > VERSION {
@@ -415,6 +432,7 @@ pub(crate) mod tests {
                 lambda: 8.0,
                 hks: 0,
                 sdf: 0,
+                standardise: Standardise::Bbox,
             },
             n,
             k,
@@ -465,6 +483,27 @@ pub(crate) mod tests {
         bytes[at + 7] = b'2';
         let e = Bundle::from_bytes(&bytes, &p).unwrap_err().to_string();
         assert!(e.contains("12 + 2 + 3 + 2"), "{e}");
+    }
+
+    #[test]
+    fn standardisation_is_kept_and_an_unknown_one_refused() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("strip.safetensors");
+        let mut b = strip_bundle();
+        b.meta.standardise = Standardise::Area;
+        b.save(&p).unwrap();
+        assert_eq!(Bundle::load(&p).unwrap(), b);
+        let mut bytes = b.to_bytes().unwrap();
+        let at = bytes
+            .windows(20)
+            .position(|w| w == b"\"standardise\":\"area\"")
+            .unwrap();
+        bytes[at + 15..at + 19].copy_from_slice(b"blob");
+        let e = Bundle::from_bytes(&bytes, &p).unwrap_err().to_string();
+        assert!(
+            e.contains("strip.safetensors") && e.contains("`blob`"),
+            "{e}"
+        );
     }
 
     #[test]

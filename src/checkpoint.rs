@@ -113,6 +113,16 @@ impl ModelInfo {
                 bundle.meta.lambda, self.prep.lambda, self.prep.lambda
             ));
         }
+        // Coordinates of another frame: the model would run, on shapes scaled unlike its own.
+        if m.standardise != p.standardise {
+            return bad(format!(
+                "bundle was prepared with --standardise {} but the model with --standardise {} \
+                 (prepare the data again with `met prep --standardise {}`)",
+                m.standardise.name(),
+                p.standardise.name(),
+                p.standardise.name()
+            ));
+        }
         if bundle.meta.num_clusters > cfg.max_clusters {
             return bad(format!(
                 "bundle has {} clusters but the model's cluster embedding holds {} (max_clusters)",
@@ -762,6 +772,13 @@ mod tests {
         let e = i.check_fits(&b, p).unwrap_err().to_string();
         assert!(
             e.contains("x.safetensors") && e.contains(&format!("--lambda {}", i.prep.lambda)),
+            "{e}"
+        );
+        let mut i = info();
+        i.prep.standardise = crate::features::standardise::Standardise::Area;
+        let e = i.check_fits(&b, p).unwrap_err().to_string();
+        assert!(
+            e.contains("x.safetensors") && e.contains("met prep --standardise area"),
             "{e}"
         );
         let mut i = info();

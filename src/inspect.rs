@@ -33,8 +33,11 @@ pub fn describe(b: &Bundle) -> String {
     );
     let _ = writeln!(
         s,
-        "settings    E = {}, H = {} (heat kernel signature), lambda = {}",
-        m.eigenvectors, m.hks, m.lambda
+        "settings    E = {}, H = {} (heat kernel signature), lambda = {}, standardise {}",
+        m.eigenvectors,
+        m.hks,
+        m.lambda,
+        m.standardise.name()
     );
     let _ = writeln!(s, "tensors");
     let rows = [

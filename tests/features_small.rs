@@ -124,6 +124,7 @@ fn strip_has_path_spectrum() {
             hks: 0,
             hks_basis: 0,
             sdf: 0,
+            standardise: Default::default(),
         },
     );
     let want: Vec<Vec<u32>> = vec![
@@ -152,6 +153,7 @@ fn strip_has_path_spectrum() {
             hks: 0,
             hks_basis: 0,
             sdf: 0,
+            standardise: Default::default(),
         },
     );
     assert_eq!(f.num_clusters, 4);
@@ -172,6 +174,7 @@ fn cube_is_one_component_of_degree_three() {
             hks: 0,
             hks_basis: 0,
             sdf: 0,
+            standardise: Default::default(),
         },
     );
     assert_eq!(f.num_components, 1);
@@ -296,6 +299,7 @@ fn bad_input_is_an_error_not_a_panic() {
         hks: 0,
         hks_basis: 0,
         sdf: 0,
+        standardise: Default::default(),
     };
     assert!(features::compute(&mesh(&tri, &[[0, 1, 2]]), &bad_lambda).is_err());
     // a degenerate (zero-area) face is not an error, and gives no NaN
@@ -447,6 +451,7 @@ fn heat_kernel_signature_columns_follow_the_rows_and_ignore_bending() {
         hks: 0,
         hks_basis: 0,
         sdf: 0,
+        standardise: Default::default(),
     };
     let with = FeatureSettings { hks: h, ..plain };
     let flat = grid(8, 3, false);
@@ -534,6 +539,7 @@ fn shape_diameter_column_follows_the_signature() {
         hks: 2,
         hks_basis: 0,
         sdf: 0,
+        standardise: Default::default(),
     };
     let with_sdf = FeatureSettings { sdf: 1, ..with_hks };
     let slab = closed_box([2.0, 0.4, 1.0]);
@@ -557,4 +563,60 @@ fn shape_diameter_column_follows_the_signature() {
         (mean - 1.0).abs() < 1e-9 && want.iter().all(|&s| s > 0.0),
         "{want:?}"
     );
+}
+
+/// --standardise area: the same rows but for the coordinates, which are the bbox frame's moved
+/// and scaled; rolling the grid up into a half cylinder keeps its scale (to 0.3%: its chords are
+/// 0.6% short of the arcs), where the bounding box's largest extent shrinks from 8 to 16 / pi.
+#[test]
+fn area_standardisation_moves_only_the_coordinates_and_ignores_bending() {
+    use met::features::standardise::Standardise;
+    let bbox = FeatureSettings {
+        eigenvectors: 6,
+        lambda: 4.0,
+        hks: 4,
+        ..FeatureSettings::default()
+    };
+    let area = FeatureSettings {
+        standardise: Standardise::Area,
+        ..bbox
+    };
+    let flat = grid(8, 3, false);
+    let (a, b) = (
+        features::compute(&flat, &bbox).unwrap(),
+        features::compute(&flat, &area).unwrap(),
+    );
+    let w = 12 + 6 + 4;
+    assert_eq!(a.cluster.len(), b.cluster.len());
+    // The flat grid: area 24, so scale sqrt(6 / pi); the bbox frame divides by 4.
+    let ratio = 4.0 / (6.0 / std::f64::consts::PI).sqrt();
+    for i in 0..flat.faces.len() {
+        let (ra, rb) = (
+            &a.features[i * w..(i + 1) * w],
+            &b.features[i * w..(i + 1) * w],
+        );
+        assert_eq!(
+            ra[9..],
+            rb[9..],
+            "face {i}: more than the coordinates moved"
+        );
+        for c in 0..3 {
+            // x and y: the centre is the grid's middle either way; z = 0.
+            let want = ra[c * 3..c * 3 + 2].iter().map(|&x| x as f64 * ratio);
+            for (got, want) in rb[c * 3..c * 3 + 2].iter().zip(want) {
+                assert!(
+                    (*got as f64 - want).abs() < 1e-5,
+                    "face {i}: {got} against {want}"
+                );
+            }
+        }
+    }
+    let edge = |f: &features::Features| {
+        let (p, q) = (f.vertices[0], f.vertices[1]);
+        (0..3).map(|k| (p[k] - q[k]).powi(2)).sum::<f64>().sqrt()
+    };
+    let bent = |s| features::compute(&grid(8, 3, true), s).unwrap();
+    assert!((edge(&bent(&area)) / edge(&b) - 1.0).abs() < 0.005);
+    let r = edge(&bent(&bbox)) / edge(&a);
+    assert!((r - std::f64::consts::PI / 2.0).abs() < 0.02, "{r}");
 }

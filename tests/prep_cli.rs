@@ -429,3 +429,54 @@ fn meshcnn_bad_or_missing_labels_fail_alone() {
     assert_eq!(m.splits["train"], ["train/0004.safetensors"]);
     assert_eq!(m.splits["test"].len(), 2);
 }
+
+/// `--standardise area` is kept in the manifest and every bundle, shown by `met inspect`, and
+/// a later prep with the default frame prepares every mesh again; an unknown way is refused.
+#[test]
+fn area_standardisation_is_recorded_and_changes_only_the_frame() {
+    use met::features::standardise::Standardise;
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let root = fixture("vases_mini");
+    let o = met(&["prep", s(&root), "-o", s(&out), "--standardise", "area"]);
+    assert!(
+        o.status.success() && text(&o).contains("6 prepared"),
+        "{}",
+        text(&o)
+    );
+    let m = Manifest::load(&out.join("manifest.json")).unwrap();
+    assert_eq!(m.settings.standardise, Standardise::Area);
+    let json = std::fs::read_to_string(out.join("manifest.json")).unwrap();
+    assert!(json.contains("\"standardise\": \"area\""), "{json}");
+    let rel = &m.splits["train"][0];
+    let area = Bundle::load(&out.join(rel)).unwrap();
+    assert_eq!(area.meta.standardise, Standardise::Area);
+    let o = met(&["inspect", s(&out.join(rel))]);
+    assert!(text(&o).contains("standardise area"), "{}", text(&o));
+
+    let o = met(&["prep", s(&root), "-o", s(&out)]);
+    assert!(
+        o.status.success() && text(&o).contains("6 prepared"),
+        "{}",
+        text(&o)
+    );
+    let json = std::fs::read_to_string(out.join("manifest.json")).unwrap();
+    assert!(!json.contains("standardise"), "{json}");
+    let bbox = Bundle::load(&out.join(rel)).unwrap();
+    assert_eq!(bbox.meta.standardise, Standardise::Bbox);
+    let d = bbox.feature_dim();
+    let f = bbox.meta.num_faces;
+    let differ = |lo: usize, hi: usize| {
+        (0..f)
+            .any(|i| bbox.features[i * d + lo..i * d + hi] != area.features[i * d + lo..i * d + hi])
+    };
+    assert!(differ(0, 9), "the coordinates did not move");
+    assert!(!differ(9, d), "more than the coordinates changed");
+
+    let o = met(&["prep", s(&root), "-o", s(&out), "--standardise", "blob"]);
+    assert!(
+        !o.status.success() && text(&o).contains("blob"),
+        "{}",
+        text(&o)
+    );
+}

@@ -18,6 +18,7 @@ pub mod ward;
 use std::borrow::Cow;
 
 use crate::mesh::Mesh;
+use standardise::Standardise;
 
 /// Settings of the feature stage.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -36,6 +37,9 @@ pub struct FeatureSettings {
     /// S, shape-diameter columns after the signature's: 0 (default) or 1.
     #[serde(default)]
     pub sdf: usize,
+    /// How coordinates are centred and scaled (default: the bounding box, DESIGN.md's).
+    #[serde(default, skip_serializing_if = "Standardise::is_bbox")]
+    pub standardise: Standardise,
 }
 
 impl FeatureSettings {
@@ -56,6 +60,7 @@ impl Default for FeatureSettings {
             hks: 0,
             hks_basis: 0,
             sdf: 0,
+            standardise: Standardise::Bbox,
         }
     }
 }
@@ -63,7 +68,7 @@ impl Default for FeatureSettings {
 /// Features of one mesh with F faces and V vertices (unpadded).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Features {
-    /// vertices: [V] standardised to [-1, 1] (bbox centre, half the largest extent)
+    /// vertices: [V] standardised (`settings.standardise`; by default to [-1, 1])
     pub vertices: Vec<[f64; 3]>,
     /// features: [F, 12 + E + H + S]  v1 v2 v3 normal eigvecs hks sdf
     pub features: Vec<f32>,
@@ -114,7 +119,8 @@ pub fn compute(mesh: &Mesh, settings: &FeatureSettings) -> crate::Result<Feature
         return Err(crate::Error::invalid("mesh has no faces"));
     }
     let graph = dual_graph::DualGraph::new(&mesh.faces, mesh.vertices.len())?;
-    let vertices = standardise::standardise(&mesh.vertices)?;
+    let vertices =
+        standardise::standardise_with(settings.standardise, &mesh.vertices, &mesh.faces)?;
     let (area, normal) = dual_graph::face_geometry(&vertices, &mesh.faces);
 
     let e = settings.eigenvectors;

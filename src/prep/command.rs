@@ -5,6 +5,7 @@ use super::manifest::{Failure, Manifest, MANIFEST_FILE, MANIFEST_FORMAT, MANIFES
 use super::{prepare_item, PrepSettings};
 use crate::dataset::{Contents, Dataset, Item};
 use crate::error::{Error, Result};
+use crate::features::standardise::Standardise;
 use rayon::prelude::*;
 use std::collections::BTreeMap;
 use std::io::IsTerminal;
@@ -43,6 +44,11 @@ pub struct PrepArgs {
     /// from a body.
     #[arg(long)]
     pub sdf: bool,
+    /// How coordinates are centred and scaled: bbox (bounding-box midpoint, half the largest
+    /// extent; DESIGN.md) or area (area-weighted centroid, the radius of the sphere of equal
+    /// area: a body that sits or spreads its arms keeps its scale).
+    #[arg(long, value_enum, default_value_t = Standardise::default(), value_name = "HOW")]
+    pub standardise: Standardise,
     /// Lambda: a mesh with V vertices gets round(V / lambda) Ward clusters.
     #[arg(long, default_value_t = PrepSettings::default().lambda)]
     pub lambda: f64,
@@ -65,6 +71,7 @@ impl PrepArgs {
             hks: self.hks,
             hks_basis: self.hks_basis,
             sdf: usize::from(self.sdf),
+            standardise: self.standardise,
         }
     }
 }

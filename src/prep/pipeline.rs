@@ -206,6 +206,7 @@ fn assemble(
             lambda: settings.lambda,
             hks: settings.hks,
             sdf: settings.sdf,
+            standardise: settings.standardise,
         },
         n,
         k,

@@ -1,6 +1,7 @@
 //! [`PrepSettings`]: the knobs of the per-mesh pipeline.
 
 use crate::error::{Error, Result};
+use crate::features::standardise::Standardise;
 use crate::features::FeatureSettings;
 
 /// Settings of the whole prep pipeline; stored in `manifest.json` and in a model's
@@ -24,6 +25,9 @@ pub struct PrepSettings {
     /// S shape-diameter columns after the signature's (0 or 1; older settings lack it).
     #[serde(default)]
     pub sdf: usize,
+    /// How coordinates are centred and scaled (older settings lack it: the bounding box).
+    #[serde(default, skip_serializing_if = "Standardise::is_bbox")]
+    pub standardise: Standardise,
 }
 
 impl Default for PrepSettings {
@@ -37,6 +41,7 @@ impl Default for PrepSettings {
             hks: 0,
             hks_basis: 0,
             sdf: 0,
+            standardise: Standardise::Bbox,
         }
     }
 }
@@ -121,6 +126,7 @@ impl PrepSettings {
             hks: self.hks,
             hks_basis: self.hks_basis,
             sdf: self.sdf,
+            standardise: self.standardise,
         }
     }
 }

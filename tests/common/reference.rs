@@ -79,6 +79,7 @@ pub fn reference_bundle(name: &str, pad: usize) -> Bundle {
             lambda: 8.0,
             hks: 0,
             sdf: 0,
+            standardise: Default::default(),
         },
         n,
         k,

@@ -113,6 +113,7 @@ pub fn grid_bundle(split: &str, stem: &str, w: usize, h: usize, phase: f32, shif
             lambda: 8.0,
             hks: 0,
             sdf: 0,
+            standardise: Default::default(),
         },
         n: PAD,
         k,
