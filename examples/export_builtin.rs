@@ -47,6 +47,9 @@ struct Args {
     /// The `--sign-flips` the model is used with by default, as its eval ran.
     #[arg(long)]
     sign_flips: Option<usize>,
+    /// The `--stretches` the model is used with by default, as its eval ran.
+    #[arg(long)]
+    stretches: Option<usize>,
     /// The model is used with `--mirror` by default, as its eval ran.
     #[arg(long)]
     mirror: bool,
@@ -99,6 +102,7 @@ fn main() -> anyhow::Result<()> {
         up: a.up,
         headings: a.headings,
         sign_flips: a.sign_flips,
+        stretches: a.stretches,
         mirror: a.mirror.then_some(true),
         up_score: a.up_score,
         smooth: a.smooth,

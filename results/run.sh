@@ -648,6 +648,49 @@ person_groups() {
   echo '}'
 }
 #
+# AREA STANDARDISATION AND A SPLIT OF UNSEEN POSES (rule P1, session 36, met at e9fa2a1, -j 1, the
+# two runs side by side, ~23 s an epoch alone on the core), not chosen: `met prep --standardise
+# area` (new: centred on the area-weighted centroid, scaled by the radius of the sphere of equal
+# area, which a bending body keeps) against the shipped bbox frame, the small seed-0 member on
+# each, holding out val_adobe and val_pose (three whole MIT sequences; pose_split below). val_pose
+# mean of epochs 30/35/40/43 with the shipped flags 92.45 against 92.22 (the rule: 0.5 above),
+# val_adobe as trained 86.98 against 87.27. Every figure: results/human_seg/standardise_validation.txt.
+#   "$MET" prep "$yup" -o "$WORK/prep/human_e32_h16_b128_area" --eigenvectors 32 --hks 16 --hks-basis 128 --standardise area
+#   pose_split "$WORK/prep/human_e32_h16_b128" "$WORK/prep/human_b128_pose"
+#   pose_split "$WORK/prep/human_e32_h16_b128_area" "$WORK/prep/human_b128_area_pose"
+#   for d in b128 b128_area; do
+#     "$MET" train --data "$WORK/prep/human_${d}_pose" --val-split val_adobe "${e32[@]}" "${base[@]}" \
+#       --keep-epochs --stop-at 43 --out "$WORK/runs/human_${d}_pose_s0"
+#     for ep in 030 035 040 043; do
+#       "$MET" eval --data "$WORK/prep/human_${d}_pose" --split val_pose --model "$WORK/runs/human_${d}_pose_s0/epochs/$ep" \
+#         --up auto --headings 4 --up-score shares --smooth 8 --smooth-crease 0.3 --cut 0.25
+#     done
+#   done
+# pose_split DATA OUT: a manifest whose training split leaves out the 41 Adobe characters
+# (split val_adobe: unseen people, one rest pose each) and three whole MIT sequences (split
+# val_pose: crane, squat1, squat2, 68 meshes: poses no training mesh takes; bent knees, one leg).
+pose_split() {
+  python3 - "$1" "$2" <<'PY'
+import json, os, sys
+src, out = sys.argv[1], sys.argv[2]
+m = json.load(open(src + '/manifest.json'))
+ab = lambda p: os.path.join(os.path.realpath(src), p)
+name = lambda p: os.path.basename(p)
+pose = ('MIT_animation__meshes_crane__', 'MIT_animation__meshes_squat1__', 'MIT_animation__meshes_squat2__')
+train = m['splits']['train']
+m['splits'] = {
+    'train': [ab(p) for p in train if not name(p).startswith(('adobe__',) + pose)],
+    'val_adobe': [ab(p) for p in train if name(p).startswith('adobe__')],
+    'val_pose': [ab(p) for p in train if name(p).startswith(pose)],
+    'test': [ab(p) for p in m['splits']['test']],
+}
+os.makedirs(out, exist_ok=True)
+assert not os.path.exists(out + '/manifest.json')
+json.dump(m, open(out + '/manifest.json', 'w'), indent=1)
+print(out, {k: len(v) for k, v in m['splits'].items()})
+PY
+}
+#
 # THE WIDER MEMBER ON HKS DATA (met at d952aee, -j 1, side by side, ~70-110 s an epoch), not
 # chosen: the wider recipe above on human_e32_h16_fd (val_adobe) and human_e32_h16, stopped at
 # 49 as shipped. As trained it beats its replica without the signature (val_adobe, mean of

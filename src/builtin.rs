@@ -68,6 +68,9 @@ pub struct Card {
     /// and the one its test accuracy was measured with (absent: 1, the signs as prepared).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sign_flips: Option<usize>,
+    /// The `--stretches` likewise (absent: 1, the height as given).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stretches: Option<usize>,
     /// The `--mirror` the model is used with by default.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub mirror: Option<bool>,
@@ -121,6 +124,7 @@ pub fn default_usage(arg: &str) -> Usage {
     let views = crate::views::Views {
         headings: card.as_ref().and_then(|c| c.headings).unwrap_or(1),
         sign_flips: card.as_ref().and_then(|c| c.sign_flips).unwrap_or(1),
+        stretches: card.as_ref().and_then(|c| c.stretches).unwrap_or(1),
         mirror: card.as_ref().and_then(|c| c.mirror).unwrap_or(false),
     };
     let smooth = crate::smooth::Smoothing {
@@ -291,6 +295,9 @@ fn usage_line(c: &Card) -> String {
     }
     if let Some(k) = c.sign_flips.filter(|&k| k != 1) {
         flags.push(format!("--sign-flips {k}"));
+    }
+    if let Some(k) = c.stretches.filter(|&k| k != 1) {
+        flags.push(format!("--stretches {k}"));
     }
     if c.mirror == Some(true) {
         flags.push("--mirror".into());

@@ -13,6 +13,12 @@ use rand::{Rng, SeedableRng};
 /// The most `--headings` or `--sign-flips` accepted: each is a forward pass of every mesh.
 pub const MAX_VIEWS: usize = 64;
 
+/// The most `--stretches`: 9 reach 0.6 and 1.4 times the height ([`up_stretch`]).
+pub const MAX_STRETCHES: usize = 9;
+
+/// Step between `--stretches` views: each pair is 10% taller and shorter than the one before.
+const STRETCH_STEP: f32 = 0.1;
+
 /// Which copies of each mesh are labelled: every heading with every sign pattern, each also
 /// mirrored with `mirror`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -21,6 +27,8 @@ pub struct Views {
     pub headings: usize,
     /// Sign patterns of the Laplacian eigenvector columns ([`sign_pattern`]; 1: as given).
     pub sign_flips: usize,
+    /// Heights along the up axis ([`up_stretch`]; 1: as given).
+    pub stretches: usize,
     /// Each of those views also mirrored ([`crate::augment::mirror`]): twice the passes.
     pub mirror: bool,
 }
@@ -40,6 +48,12 @@ pub struct ViewArgs {
     /// model's (see `met models`), else 1]
     #[arg(long, value_name = "K")]
     pub sign_flips: Option<usize>,
+    /// Label each mesh with the mean of the class probabilities over K heights: as given, then
+    /// stretched along the up axis by 1.1, 0.9, 1.2, 0.8, ... (K forward passes per heading):
+    /// labels that depend less on a body's or an object's proportions. [default: the built-in
+    /// model's, else 1; at most 9]
+    #[arg(long, value_name = "K")]
+    pub stretches: Option<usize>,
     /// Also label each view mirrored (x -> -x; a mirror image holds the same parts) and
     /// average over both: twice the forward passes. [default: the built-in model's, else
     /// false; `--mirror=false` turns a default off]
@@ -59,6 +73,7 @@ impl Default for Views {
         Self {
             headings: 1,
             sign_flips: 1,
+            stretches: 1,
             mirror: false,
         }
     }
@@ -75,6 +90,12 @@ impl Views {
                 return Err(Error::invalid(format!("{flag} {k}: give 1 to {MAX_VIEWS}")));
             }
         }
+        let k = self.stretches;
+        if k == 0 || k > MAX_STRETCHES {
+            return Err(Error::invalid(format!(
+                "--stretches {k}: give 1 to {MAX_STRETCHES}"
+            )));
+        }
         Ok(())
     }
 
@@ -84,6 +105,7 @@ impl Views {
         let views = Self {
             headings: flags.headings.unwrap_or(self.headings),
             sign_flips: flags.sign_flips.unwrap_or(self.sign_flips),
+            stretches: flags.stretches.unwrap_or(self.stretches),
             mirror: flags.mirror.unwrap_or(self.mirror),
         };
         views.check()?;
@@ -95,9 +117,9 @@ impl Views {
         self.unmirrored() * if self.mirror { 2 } else { 1 }
     }
 
-    /// Views before mirroring: every heading with every sign pattern.
+    /// Views before mirroring: every heading with every height and sign pattern.
     fn unmirrored(&self) -> usize {
-        self.headings.max(1) * self.sign_flips.max(1)
+        self.headings.max(1) * self.stretches.max(1) * self.sign_flips.max(1)
     }
 
     /// Whether the mesh as given is the only view.
@@ -105,15 +127,20 @@ impl Views {
         self.count() == 1
     }
 
-    /// View `k` (0 .. [`Views::count`]) of `bundle`: with j = k mod (headings x sign_flips),
-    /// heading `j / sign_flips`, sign pattern `j % sign_flips`, mirrored for the second half.
+    /// View `k` (0 .. [`Views::count`]) of `bundle`: with j = k mod (headings x stretches x
+    /// sign_flips), heading `j / (stretches x sign_flips)`, then height and sign pattern,
+    /// mirrored for the second half.
     pub fn view(&self, bundle: &Bundle, k: usize) -> Bundle {
         let (mirrored, j) = (k >= self.unmirrored(), k % self.unmirrored());
         let flips = self.sign_flips.max(1);
-        let (heading, pattern) = (j / flips, j % flips);
+        let per_heading = flips * self.stretches.max(1);
+        let (heading, height, pattern) = (j / per_heading, j % per_heading / flips, j % flips);
         let mut b = bundle.clone();
         if mirrored {
             crate::augment::mirror(&mut b);
+        }
+        if height > 0 {
+            crate::augment::stretch(&mut b, [1.0, up_stretch(height), 1.0]);
         }
         if heading > 0 {
             let angle = std::f64::consts::TAU * heading as f64 / self.headings as f64;
@@ -179,6 +206,17 @@ fn member_forward(model: &MeT, input: &Batch, attention: Attention) -> Result<ca
     Ok(model.forward(&input.with_feature_width(width)?, attention, false)?)
 }
 
+/// The factor of height view `k` along the up axis: 1 for view 0, then 1.1, 0.9, 1.2, 0.8, ...
+/// (pairs 10% apart, so an odd count is as often taller as shorter).
+pub fn up_stretch(k: usize) -> f32 {
+    let step = STRETCH_STEP * k.div_ceil(2) as f32;
+    if k % 2 == 1 {
+        1.0 + step
+    } else {
+        1.0 - step
+    }
+}
+
 /// signs: [E], the `k`-th sign pattern of `e` eigenvector columns: pattern 0 keeps every sign,
 /// an odd pattern is the negation of the even one before it (so an even count of patterns
 /// gives each column each sign equally often), and an even pattern 2m > 0 is drawn at random
@@ -227,6 +265,7 @@ mod tests {
         let views = Views {
             headings: 2,
             sign_flips: 2,
+            stretches: 1,
             mirror: false,
         };
         assert_eq!(views.count(), 4);
@@ -257,6 +296,7 @@ mod tests {
         let bad = Views {
             headings: 1,
             sign_flips: 0,
+            stretches: 1,
             mirror: true,
         };
         assert!(bad
@@ -267,10 +307,53 @@ mod tests {
         let bad = Views {
             headings: MAX_VIEWS + 1,
             sign_flips: 1,
+            stretches: 1,
             mirror: false,
         };
         assert!(bad.check().unwrap_err().to_string().contains("--headings"));
+        let bad = Views {
+            stretches: MAX_STRETCHES + 1,
+            ..Views::default()
+        };
+        assert!(bad
+            .check()
+            .unwrap_err()
+            .to_string()
+            .contains("--stretches 10"));
         assert!(Views::default().check().is_ok());
+    }
+
+    /// Height views: the up coordinate of every corner scaled by 1, 1.1, 0.9 in turn, the
+    /// others as given (the normals follow, [`crate::augment::stretch`]), inside each heading.
+    #[test]
+    fn stretch_views_scale_only_the_height_and_come_between_headings() {
+        assert_eq!([0, 1, 2, 3, 4].map(up_stretch), [1.0, 1.1, 0.9, 1.2, 0.8]);
+        let b = crate::bundle::tests::strip_bundle();
+        let views = Views {
+            headings: 2,
+            stretches: 3,
+            ..Views::default()
+        };
+        assert_eq!(views.count(), 6);
+        let d = b.feature_dim();
+        for (k, factor) in [(0, 1.0), (1, 1.1), (2, 0.9)] {
+            let v = views.view(&b, k);
+            for i in 0..b.meta.num_faces {
+                let (old, new) = (
+                    &b.features[i * d..(i + 1) * d],
+                    &v.features[i * d..(i + 1) * d],
+                );
+                for c in 0..3 {
+                    assert!((new[3 * c + 1] - factor * old[3 * c + 1]).abs() < 1e-6);
+                    assert_eq!((new[3 * c], new[3 * c + 2]), (old[3 * c], old[3 * c + 2]));
+                }
+                assert_eq!(old[12..], new[12..]);
+            }
+        }
+        // View 3 is the second heading as given: turned, not stretched.
+        let turned = views.view(&b, 3);
+        assert_eq!(turned.features[1], b.features[1]);
+        assert!((turned.features[0] + b.features[0]).abs() < 1e-5);
     }
 
     /// (v1 - v0) x (v2 - v0) . n of a feature row: its winding about its normal.
@@ -296,6 +379,7 @@ mod tests {
         let views = Views {
             headings: 2,
             sign_flips: 1,
+            stretches: 1,
             mirror: true,
         };
         assert_eq!(views.count(), 4);
