@@ -691,6 +691,20 @@ print(out, {k: len(v) for k, v in m['splits'].items()})
 PY
 }
 #
+# COARSER CLUSTERS AND HEIGHT VIEWS (rules L1 and S1, session 36, met at e9fa2a1 / 8116f12, -j 1),
+# not chosen: --lambda 16 for the small seed-0 member (85.30 as trained, epochs 30-43, against
+# 87.09; results/human_seg/lambda_validation.txt), and the replica trio with --stretches 3
+# (87.98 / 87.95 / 87.76 against 88.38 / 88.34 / 88.14; results/human_seg/stretch_views_validation.txt).
+#   "$MET" prep "$yup" -o "$WORK/prep/human_b128_l16" --eigenvectors 32 --hks 16 --hks-basis 128 --lambda 16
+#   target/release/examples/split_family --data "$WORK/prep/human_b128_l16" --out "$WORK/prep/human_b128_l16_fd" \
+#     --split train --prefix adobe__ --name val_adobe
+#   "$MET" train --data "$WORK/prep/human_b128_l16_fd" --val-split val_adobe "${e32[@]}" "${base[@]}" --keep-epochs \
+#     --stop-at 43 --out "$WORK/runs/human_b128_l16_fd_s0"
+#   target/release/examples/make_ensemble --out "$WORK/runs/human_val_trio" "$WORK/runs/human_e32_fd_wide/epochs/049" \
+#     "$WORK/runs/human_b128_fd_s0/last" "$WORK/runs/human_b128_fd_s1/last"
+#   "$MET" eval --data "$WORK/prep/human_e32_h16_b128_fd" --split val_adobe --model "$WORK/runs/human_val_trio" \
+#     --up auto --headings 4 --up-score shares --smooth 8 --smooth-crease 0.3 --cut 0.25 --stretches 3   (and --turn axes / any --turn-seed 0)
+#
 # THE WIDER MEMBER ON HKS DATA (met at d952aee, -j 1, side by side, ~70-110 s an epoch), not
 # chosen: the wider recipe above on human_e32_h16_fd (val_adobe) and human_e32_h16, stopped at
 # 49 as shipped. As trained it beats its replica without the signature (val_adobe, mean of
