@@ -909,6 +909,37 @@ cp "$WORK/runs/coseg_vases_l4_s1/metrics.jsonl" results/coseg_vases/metrics_memb
 # to (the 40 MB budget has room for one small model in f32; until session 21 that was member 1
 # of human, in results/human_seg/f32_member1):
 cp "$WORK/runs/coseg_vases_l4_s1/best/model.safetensors" models/vases/1/model.safetensors
+# REFIT ON EVERY TRAINING MESH (session 36, rule R1; met at e9fa2a1, -j 1, side by side): the
+# two exports above are replaced by the same runs on all 337 / 252 training meshes, stopped at
+# the epochs their validation chose, adopted before the test split was read (chairs 99.37% ->
+# 98.43%, vases 97.48% -> 97.43%; results/refit_all_training.txt):
+all_train() { # held-out manifest, output: the same with its val meshes trained on too
+  python3 - "$1" "$2" <<'PY'
+import json, os, sys
+m = json.load(open(sys.argv[1] + '/manifest.json')); sp = m['splits']
+m['splits'] = {'train': sorted(sp['train'] + sp['val']), 'val': sp['val'], 'test': sp['test']}
+os.makedirs(sys.argv[2], exist_ok=True); json.dump(m, open(sys.argv[2] + '/manifest.json', 'w'))
+PY
+}
+fixed_val "$WORK/prep/coseg_chairs" "$WORK/runs/coseg_chairs" "$WORK/prep/coseg_chairs_fv"
+all_train "$WORK/prep/coseg_chairs_fv" "$WORK/prep/coseg_chairs_all"
+all_train "$WORK/prep/coseg_vases_l4_fv" "$WORK/prep/coseg_vases_l4_all"
+"$MET" train --data "$WORK/prep/coseg_chairs_all" --out "$WORK/runs/coseg_chairs_all" "${base[@]}" --rotate up \
+  --stretch 0.15 --epochs 80 --val-split val -j 1 --stop-at 34
+"$MET" train --data "$WORK/prep/coseg_vases_l4_all" --out "$WORK/runs/coseg_vases_all_s0" "${base[@]}" --rotate up \
+  --stretch 0.15 --epochs 150 --val-split val -j 1 --stop-at 44
+"$MET" train --data "$WORK/prep/coseg_vases_l4_all" --out "$WORK/runs/coseg_vases_all_s1" "${base1[@]}" --rotate up \
+  --stretch 0.15 --epochs 150 --val-split val -j 1 --stop-at 56
+target/release/examples/make_ensemble --out "$WORK/runs/coseg_vases_all_pair/ensemble" \
+  "$WORK/runs/coseg_vases_all_s0/last" "$WORK/runs/coseg_vases_all_s1/last"
+cp "$WORK/runs/coseg_vases_all_s0/metrics.jsonl" "$WORK/runs/coseg_vases_all_pair/metrics.jsonl"
+RUN=coseg_chairs_all PREP=coseg_chairs CHECKPOINT=last results/export.sh coseg_chairs chairs \
+  "COSEG chairs (large set): back, seat, legs; trained on every training mesh" back,seat,legs 80 "see results/run.sh (coseg_chairs)" "$WORK"
+SMOOTH_CREASE=0.1 CUT=8 CUT_CONVEX=0.2 \
+RUN=coseg_vases_all_pair PREP=coseg_vases_l4 CHECKPOINT=ensemble PRESET="small (two seeds)" results/export.sh coseg_vases vases \
+  "COSEG vases (large set): four parts, top to bottom; the mean of two models, trained on every training mesh" - 150 "see results/run.sh (coseg_vases)" "$WORK"
+cp "$WORK/runs/coseg_vases_all_s1/metrics.jsonl" results/coseg_vases/metrics_member1.jsonl
+cp "$WORK/runs/coseg_vases_all_s1/last/model.safetensors" models/vases/1/model.safetensors
 RUN=coseg_aliens_h16_all PREP=coseg_aliens_h16_all CHECKPOINT=last SMOOTH=64 SMOOTH_CREASE=0.1 results/export.sh coseg_aliens aliens \
   "COSEG tele-aliens: four parts; heat kernel signatures, trained on every training mesh" - 150 "see results/run.sh (coseg_aliens)" "$WORK"
 # TWO SEEDS ON ALIENS (session 25, met at 2c22915, -j 1, beside up to four runs): E and E1

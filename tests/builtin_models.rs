@@ -897,8 +897,9 @@ fn stored_as(dir: &Path, dtypes: &[safetensors::Dtype]) -> bool {
 }
 
 /// `--up-score shares` needs the class shares of the training area in the model's
-/// config.json (`met train` writes them; the chairs and aliens built-ins predate that): without
-/// them it is refused in one line that says how to add them.
+/// config.json (`met train` writes them; models trained before it lack them): without them it
+/// is refused in one line that says how to add them. The chairs built-in with its shares taken
+/// out stands for such a model.
 #[test]
 fn up_score_shares_needs_the_models_class_area() {
     let mesh = root().join("fixtures/meshcnn/coseg_chairs/test");
@@ -911,12 +912,25 @@ fn up_score_shares_needs_the_models_class_area() {
     let m = first.to_str().unwrap();
     // Into a temporary folder: were the refusal to go, the labels must not land in the tree.
     let tmp = tempfile::tempdir().unwrap();
+    let model = tmp.path().join("old_chairs");
+    std::fs::create_dir(&model).unwrap();
+    for f in ["model.safetensors", "card.json"] {
+        std::fs::copy(root().join("models/chairs").join(f), model.join(f)).unwrap();
+    }
+    let config = std::fs::read_to_string(root().join("models/chairs/config.json")).unwrap();
+    let mut config: serde_json::Value = serde_json::from_str(&config).unwrap();
+    assert!(config
+        .as_object_mut()
+        .unwrap()
+        .remove("class_area")
+        .is_some());
+    std::fs::write(model.join("config.json"), config.to_string()).unwrap();
     let out = tmp.path().join("x.json");
     let args = [
         "predict",
         m,
         "--model",
-        "chairs",
+        model.to_str().unwrap(),
         "--up",
         "auto",
         "--up-score",
