@@ -1015,6 +1015,40 @@ cp "$WORK/runs/human_seg_b128_s1/metrics.jsonl" results/human_seg/metrics_member
 "$MET" eval --model "$WORK/runs/human_b128/ensemble" --data "$WORK/prep/human_e32_h16_b128" --up auto --headings 4 \
   --up-score shares --smooth 8 --smooth-crease 0.3 --cut 0.25 --turn any > results/human_seg/eval_any.json \
   2> results/human_seg/eval_any.txt
+# REFIT ON EVERY TRAINING MESH (session 36, rule R2; met at e9fa2a1, -j 1, side by side): the
+# export above is replaced by the same three runs on all 381 training meshes (the runs above hold
+# out met train's default 6%), adopted before the test split was read (87.33% -> 87.01%;
+# results/refit_all_training.txt). all_train_adobe: every training mesh, the Adobe characters as
+# split val too.
+all_train_adobe() { # prepared data, output
+  python3 - "$1" "$2" <<'PY'
+import json, os, sys
+src = sys.argv[1]; m = json.load(open(src + '/manifest.json'))
+ab = lambda p: os.path.join(os.path.realpath(src), p); tr = m['splits']['train']
+m['splits'] = {'train': [ab(p) for p in tr], 'test': [ab(p) for p in m['splits']['test']],
+               'val': [ab(p) for p in tr if os.path.basename(p).startswith('adobe__')]}
+os.makedirs(sys.argv[2], exist_ok=True); json.dump(m, open(sys.argv[2] + '/manifest.json', 'w'))
+PY
+}
+all_train_adobe "$WORK/prep/human_e32" "$WORK/prep/human_e32_all"
+all_train_adobe "$WORK/prep/human_e32_h16_b128" "$WORK/prep/human_b128_all"
+"$MET" train --data "$WORK/prep/human_e32_all" --val-split val --out "$WORK/runs/human_all_wide" "${base[@]}" \
+  "${e32w[@]}" "${wide[@]}" --stop-at 49
+"$MET" train --data "$WORK/prep/human_b128_all" --val-split val "${base[@]}" "${e32[@]}" --stop-at 43 --out "$WORK/runs/human_all_s0"
+"$MET" train --data "$WORK/prep/human_b128_all" --val-split val "${base1[@]}" "${e32[@]}" --stop-at 38 --out "$WORK/runs/human_all_s1"
+target/release/examples/make_ensemble --out "$WORK/runs/human_all/ensemble" \
+  "$WORK/runs/human_all_wide/last" "$WORK/runs/human_all_s0/last" "$WORK/runs/human_all_s1/last"
+cp "$WORK/runs/human_all_wide/metrics.jsonl" "$WORK/runs/human_all/metrics.jsonl"
+RUN=human_all PREP=human_e32_h16_b128 CHECKPOINT=ensemble UP=auto HEADINGS=4 UP_SCORE=shares SMOOTH=8 \
+  SMOOTH_CREASE=0.3 CUT=0.25 \
+  PRESET="small (one member d_t 192, d_p 384)" results/export.sh human_seg human \
+  "Human bodies (Maron et al. 2017): eight parts; the mean of three models, two with heat kernel signatures; trained on every training mesh" \
+  "head,hand,lower arm,upper arm,torso,upper leg,lower leg,foot" 49 "see results/run.sh (human_seg)" "$WORK"
+cp "$WORK/runs/human_all_s0/metrics.jsonl" results/human_seg/metrics_member1.jsonl
+cp "$WORK/runs/human_all_s1/metrics.jsonl" results/human_seg/metrics_member2.jsonl
+"$MET" eval --model "$WORK/runs/human_all/ensemble" --data "$WORK/prep/human_e32_h16_b128" --up auto --headings 4 \
+  --up-score shares --smooth 8 --smooth-crease 0.3 --cut 0.25 --turn any > results/human_seg/eval_any.json \
+  2> results/human_seg/eval_any.txt
 #
 # A SECOND CHAIRS MEMBER AND A THIRD VASES MEMBER (session 26, met at ee4f414, C1 and V3 at -j 1
 # side by side, C1p at -j 2 alone), not chosen: each holds out the shipped run's validation

@@ -199,7 +199,7 @@ fn coseg_builtins_label_their_fixture_meshes() {
 /// Every built-in model (the f16 weights compiled into the binary) scores each fixture test
 /// mesh as the committed `results/<set>/eval.json` (the f32 run's `met eval` on the whole test
 /// split) says, within half a point: what the README's table claims is what the binary does.
-/// (The human model is below the paper on the SHREC test split, 87.1%; on these three 89-94%.)
+/// (The human model is below the paper on the SHREC test split, 87.0%; on these three 89-94%.)
 #[test]
 fn builtins_reproduce_the_committed_per_mesh_scores() {
     let tmp = tempfile::tempdir().unwrap();
@@ -221,7 +221,7 @@ fn builtins_reproduce_the_committed_per_mesh_scores() {
 
 /// The human model labels meshes of its training distribution (two fixture training meshes)
 /// at 90% or more, as its validation accuracy (91-92%) says; the SHREC test meshes, other people
-/// in other poses, are its weakness (87.1% on the test split).
+/// in other poses, are its weakness (87.0% on the test split).
 #[test]
 fn human_builtin_labels_its_training_fixture_meshes() {
     let tmp = tempfile::tempdir().unwrap();
