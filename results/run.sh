@@ -1005,16 +1005,19 @@ cp "$WORK/runs/coseg_aliens_h16_all_s1/metrics.jsonl" results/coseg_aliens/metri
 # Since session 29 the human model also reads its labels off a minimum cut, --smooth-crease 0.3 --cut 0.25
 # (rule G1 above the vases export: 88.04% -> 88.38% on held-out people; test 87.08% -> 87.33%); session
 # 29 scored the f32 ensemble with them and wrote the card's test figures and the two flags by hand.
-RUN=human_b128 PREP=human_e32_h16_b128 CHECKPOINT=ensemble UP=auto HEADINGS=4 UP_SCORE=shares SMOOTH=8 \
-  SMOOTH_CREASE=0.3 CUT=0.25 \
-  PRESET="small (one member d_t 192, d_p 384)" results/export.sh human_seg human \
-  "Human bodies (Maron et al. 2017): eight parts; the mean of three models, two with heat kernel signatures" \
-  "head,hand,lower arm,upper arm,torso,upper leg,lower leg,foot" 49 "see results/run.sh (human_seg)" "$WORK"
-cp "$WORK/runs/human_seg_b128/metrics.jsonl" results/human_seg/metrics_member1.jsonl
-cp "$WORK/runs/human_seg_b128_s1/metrics.jsonl" results/human_seg/metrics_member2.jsonl
-"$MET" eval --model "$WORK/runs/human_b128/ensemble" --data "$WORK/prep/human_e32_h16_b128" --up auto --headings 4 \
-  --up-score shares --smooth 8 --smooth-crease 0.3 --cut 0.25 --turn any > results/human_seg/eval_any.json \
-  2> results/human_seg/eval_any.txt
+export_human() { # ensemble run, member 1's run, member 2's run, description: models/human, scored
+  RUN=$1 PREP=human_e32_h16_b128 CHECKPOINT=ensemble UP=auto HEADINGS=4 UP_SCORE=shares SMOOTH=8 \
+    SMOOTH_CREASE=0.3 CUT=0.25 \
+    PRESET="small (one member d_t 192, d_p 384)" results/export.sh human_seg human "$4" \
+    "head,hand,lower arm,upper arm,torso,upper leg,lower leg,foot" 49 "see results/run.sh (human_seg)" "$WORK"
+  cp "$WORK/runs/$2/metrics.jsonl" results/human_seg/metrics_member1.jsonl
+  cp "$WORK/runs/$3/metrics.jsonl" results/human_seg/metrics_member2.jsonl
+  "$MET" eval --model "$WORK/runs/$1/ensemble" --data "$WORK/prep/human_e32_h16_b128" --up auto --headings 4 \
+    --up-score shares --smooth 8 --smooth-crease 0.3 --cut 0.25 --turn any > results/human_seg/eval_any.json \
+    2> results/human_seg/eval_any.txt
+}
+export_human human_b128 human_seg_b128 human_seg_b128_s1 \
+  "Human bodies (Maron et al. 2017): eight parts; the mean of three models, two with heat kernel signatures"
 # REFIT ON EVERY TRAINING MESH (session 36, rule R2; met at e9fa2a1, -j 1, side by side): the
 # export above is replaced by the same three runs on all 381 training meshes (the runs above hold
 # out met train's default 6%), adopted before the test split was read (87.33% -> 87.01%;
@@ -1039,16 +1042,8 @@ all_train_adobe "$WORK/prep/human_e32_h16_b128" "$WORK/prep/human_b128_all"
 target/release/examples/make_ensemble --out "$WORK/runs/human_all/ensemble" \
   "$WORK/runs/human_all_wide/last" "$WORK/runs/human_all_s0/last" "$WORK/runs/human_all_s1/last"
 cp "$WORK/runs/human_all_wide/metrics.jsonl" "$WORK/runs/human_all/metrics.jsonl"
-RUN=human_all PREP=human_e32_h16_b128 CHECKPOINT=ensemble UP=auto HEADINGS=4 UP_SCORE=shares SMOOTH=8 \
-  SMOOTH_CREASE=0.3 CUT=0.25 \
-  PRESET="small (one member d_t 192, d_p 384)" results/export.sh human_seg human \
-  "Human bodies (Maron et al. 2017): eight parts; the mean of three models, two with heat kernel signatures; trained on every training mesh" \
-  "head,hand,lower arm,upper arm,torso,upper leg,lower leg,foot" 49 "see results/run.sh (human_seg)" "$WORK"
-cp "$WORK/runs/human_all_s0/metrics.jsonl" results/human_seg/metrics_member1.jsonl
-cp "$WORK/runs/human_all_s1/metrics.jsonl" results/human_seg/metrics_member2.jsonl
-"$MET" eval --model "$WORK/runs/human_all/ensemble" --data "$WORK/prep/human_e32_h16_b128" --up auto --headings 4 \
-  --up-score shares --smooth 8 --smooth-crease 0.3 --cut 0.25 --turn any > results/human_seg/eval_any.json \
-  2> results/human_seg/eval_any.txt
+export_human human_all human_all_s0 human_all_s1 \
+  "Human bodies (Maron et al. 2017): eight parts; the mean of three models, two with heat kernel signatures; trained on every training mesh"
 #
 # A SECOND CHAIRS MEMBER AND A THIRD VASES MEMBER (session 26, met at ee4f414, C1 and V3 at -j 1
 # side by side, C1p at -j 2 alone), not chosen: each holds out the shipped run's validation

@@ -331,14 +331,13 @@ impl Bundle {
             } else {
                 0
             },
-            standardise: match md.get("standardise").map(String::as_str) {
-                None | Some("bbox") => Standardise::Bbox,
-                Some("area") => Standardise::Area,
-                Some(other) => {
-                    return Err(bad(format!(
-                        "metadata `standardise` is `{other}`, not bbox or area"
-                    )))
-                }
+            standardise: match md.get("standardise") {
+                None => Standardise::Bbox,
+                Some(name) => Standardise::from_name(name).ok_or_else(|| {
+                    bad(format!(
+                        "metadata `standardise` is `{name}`, not bbox or area"
+                    ))
+                })?,
             },
         };
         if meta.version > VERSION {

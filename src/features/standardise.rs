@@ -41,6 +41,13 @@ impl Standardise {
             Standardise::Area => "area",
         }
     }
+
+    /// The way [`Standardise::name`] calls `name`, if any.
+    pub fn from_name(name: &str) -> Option<Self> {
+        [Standardise::Bbox, Standardise::Area]
+            .into_iter()
+            .find(|s| s.name() == name)
+    }
 }
 
 /// vertices: [V] -> [V], standardised the `how` way; `faces` are needed by `area` only.
