@@ -1048,6 +1048,64 @@ target/release/examples/make_ensemble --out "$WORK/runs/human_all/ensemble" \
 cp "$WORK/runs/human_all_wide/metrics.jsonl" "$WORK/runs/human_all/metrics.jsonl"
 export_human human_all human_all_s0 human_all_s1 \
   "Human bodies (Maron et al. 2017): eight parts; the mean of three models, two with heat kernel signatures; trained on every training mesh"
+# TESSELLATION (session 37, rule T2; met at e9fa2a1's code, -j 1, side by side): the replica
+# small member scored 88.05% on val_adobe's files but 78.41% on the same bodies Loop-subdivided
+# and re-tessellated by met prep's edge collapse, as met predict treats a scan: it had learnt
+# MeshCNN's tessellation. So both small members train on each training body and two
+# re-tessellated copies (Loop x2, then prepared at the default limits and at the files' size),
+# the schedule and stops scaled to the same mesh draws (33 epochs of 1020 = 100 of 340). Adopted
+# on val_adobe with the rule fixed first: the trio 88.29 -> 90.25 (mean of as given, --turn axes,
+# --turn any), re-tessellated 78.66 -> 85.53 (results/human_seg/tessellation_validation.txt).
+retess() { # prepared data, output: every training bundle Loop-subdivided twice, prepared two ways
+  python3 - "$1" "${3:-train}" > "$2.list" <<'PY'
+import json, os, sys
+m = json.load(open(sys.argv[1] + '/manifest.json')); src = os.path.realpath(sys.argv[1])
+print('\n'.join(os.path.join(src, p) for p in m['splits'][sys.argv[2]]))
+PY
+  xargs python3 results/tools/bundle_loop.py 2 "$2/src/${3:-train}" < "$2.list"
+  seq 1 8 > "$2/src/classes.txt"
+  "$MET" prep "$2/src" -o "$2/d" --eigenvectors 32 --hks 16 --hks-basis 128
+  [ -n "${3:-}" ] && return   # a validation copy: the default limits only
+  "$MET" prep "$2/src" -o "$2/m0" --eigenvectors 32 --hks 16 --hks-basis 128 --max-vertices 752 --max-faces 1500
+  python3 results/tools/bundle_repad.py 2412 "$2/m0" "$2/m"   # N = 2412, to batch with the rest
+}
+with_copies() { # manifest dir, retess output, output: its training split plus their two copies
+  python3 - "$@" <<'PY'
+import json, os, sys
+src, copies, out = sys.argv[1:4]
+m = json.load(open(src + '/manifest.json')); base = os.path.realpath(src)
+m['splits'] = {k: [os.path.join(base, p) for p in v] for k, v in m['splits'].items()}
+names = set(os.path.basename(p) for p in m['splits']['train'])
+for d in ('d', 'm'):
+    dd = os.path.realpath(os.path.join(copies, d, 'train'))
+    m['splits']['train'] += [os.path.join(dd, f) for f in sorted(os.listdir(dd)) if f in names]
+os.makedirs(out, exist_ok=True); json.dump(m, open(out + '/manifest.json', 'w'))
+PY
+}
+retess "$WORK/prep/human_e32_h16_b128" "$WORK/prep/human_retess"
+with_copies "$WORK/prep/human_e32_h16_b128_fd" "$WORK/prep/human_retess" "$WORK/prep/human_b128_fd_rt"
+rt=(--preset small --lr 5e-4 --batch-size 4 --micro-batch 2 --schedule cosine --rotate up --stretch 0.15
+    --config '{"dropout": 0.3}' --epochs 33 -j 1)
+"$MET" train --data "$WORK/prep/human_b128_fd_rt" --val-split val_adobe "${rt[@]}" --seed 0 --stop-at 14 --out "$WORK/runs/human_rt_fd_s0"
+"$MET" train --data "$WORK/prep/human_b128_fd_rt" --val-split val_adobe "${rt[@]}" --seed 1 --stop-at 13 --out "$WORK/runs/human_rt_fd_s1"
+target/release/examples/make_ensemble --out "$WORK/runs/human_rt_fd_trio" "$WORK/runs/human_e32_fd_wide/last" \
+  "$WORK/runs/human_rt_fd_s0/last" "$WORK/runs/human_rt_fd_s1/last"
+# Score A (val_adobe; likewise with the replica trio human_b128_fd_trio, and --turn axes / --turn
+# any --turn-seed 0) and score B (val_adobe's bodies Loop x2, prepared at the default limits):
+hf=(--up auto --headings 4 --up-score shares --smooth 8 --smooth-crease 0.3 --cut 0.25)
+"$MET" eval --data "$WORK/prep/human_e32_h16_b128_fd" --split val_adobe --model "$WORK/runs/human_rt_fd_trio" "${hf[@]}"
+retess "$WORK/prep/human_e32_h16_b128_fd" "$WORK/prep/human_val_retess" val_adobe
+"$MET" eval --data "$WORK/prep/human_val_retess/d" --split val_adobe --model "$WORK/runs/human_rt_fd_trio" "${hf[@]}"
+# Adopted: both small members the same way on every training mesh and their copies, beside the
+# shipped wider member, replace the built-in's small members (the test split read once, after):
+with_copies "$WORK/prep/human_b128_all" "$WORK/prep/human_retess" "$WORK/prep/human_b128_all_rt"
+"$MET" train --data "$WORK/prep/human_b128_all_rt" --val-split val "${rt[@]}" --seed 0 --stop-at 14 --out "$WORK/runs/human_all_rt_s0"
+"$MET" train --data "$WORK/prep/human_b128_all_rt" --val-split val "${rt[@]}" --seed 1 --stop-at 13 --out "$WORK/runs/human_all_rt_s1"
+target/release/examples/make_ensemble --out "$WORK/runs/human_all_rt/ensemble" \
+  "$WORK/runs/human_all_wide/last" "$WORK/runs/human_all_rt_s0/last" "$WORK/runs/human_all_rt_s1/last"
+cp "$WORK/runs/human_all_wide/metrics.jsonl" "$WORK/runs/human_all_rt/metrics.jsonl"
+export_human human_all_rt human_all_rt_s0 human_all_rt_s1 \
+  "Human bodies (Maron et al. 2017): eight parts; the mean of three models, two with heat kernel signatures and trained on re-tessellated copies too; trained on every training mesh"
 #
 # A SECOND CHAIRS MEMBER AND A THIRD VASES MEMBER (session 26, met at ee4f414, C1 and V3 at -j 1
 # side by side, C1p at -j 2 alone), not chosen: each holds out the shipped run's validation

@@ -199,7 +199,7 @@ fn coseg_builtins_label_their_fixture_meshes() {
 /// Every built-in model (the f16 weights compiled into the binary) scores each fixture test
 /// mesh as the committed `results/<set>/eval.json` (the f32 run's `met eval` on the whole test
 /// split) says, within half a point: what the README's table claims is what the binary does.
-/// (The human model is below the paper on the SHREC test split, 87.0%; on these three 89-94%.)
+/// (The human model is below the paper on the SHREC test split, 88.1%; on these three 91-94%.)
 #[test]
 fn builtins_reproduce_the_committed_per_mesh_scores() {
     let tmp = tempfile::tempdir().unwrap();
@@ -221,7 +221,7 @@ fn builtins_reproduce_the_committed_per_mesh_scores() {
 
 /// The human model labels meshes of its training distribution (two fixture training meshes)
 /// at 90% or more, as its validation accuracy (91-92%) says; the SHREC test meshes, other people
-/// in other poses, are its weakness (87.0% on the test split).
+/// in other poses, are its weakness (88.1% on the test split).
 #[test]
 fn human_builtin_labels_its_training_fixture_meshes() {
     let tmp = tempfile::tempdir().unwrap();
@@ -240,6 +240,99 @@ fn human_builtin_labels_its_training_fixture_meshes() {
     for (source, acc) in &scores {
         assert!(*acc >= 0.9, "human {source}: {acc} (all: {scores:?})");
     }
+}
+
+/// A dense scan of a body is not tessellated as MeshCNN's files are: prep's edge collapse (as
+/// predict's) gives it a tessellation of its own. The human model's small members were trained
+/// on such copies of the training bodies too (results/human_seg/tessellation_validation.txt);
+/// the five fixture bodies, Loop-subdivided twice (24,000 faces, each labelled as its parent)
+/// and prepared at the model's limits, are labelled right on 85% of their area or more each and
+/// 89% on average (the built-in now: 88.3-93.5%, mean 91.0%; the one before, trained on the
+/// files alone, failed it: 82.7-91.9%, mean 86.8%).
+#[test]
+fn human_builtin_labels_dense_re_tessellated_bodies() {
+    let tmp = tempfile::tempdir().unwrap();
+    let data = prep("human_seg", tmp.path());
+    let dense = tmp.path().join("dense");
+    std::fs::create_dir_all(dense.join("val")).unwrap();
+    std::fs::write(dense.join("classes.txt"), "1\n2\n3\n4\n5\n6\n7\n8\n").unwrap();
+    let mut count = 0;
+    for split in ["train", "test"] {
+        for entry in std::fs::read_dir(data.join(split)).unwrap() {
+            let path = entry.unwrap().path();
+            let b = met::bundle::Bundle::load(&path).unwrap();
+            let f = b.num_faces();
+            let mut mesh = met::mesh::Mesh {
+                vertices: b
+                    .vertices
+                    .chunks(3)
+                    .map(|p| [0, 1, 2].map(|k| f64::from(p[k])))
+                    .collect(),
+                faces: b
+                    .faces
+                    .chunks(3)
+                    .map(|t| [0, 1, 2].map(|k| t[k] as u32))
+                    .collect(),
+            };
+            let mut labels = b.labels[..f].to_vec();
+            for _ in 0..2 {
+                mesh = met::mesh::subdivide::loop_subdivide(&mesh);
+                labels = labels.iter().flat_map(|&l| [l; 4]).collect();
+            }
+            let stem = path.file_stem().unwrap().to_str().unwrap();
+            let mut obj = String::new();
+            for p in &mesh.vertices {
+                obj += &format!("v {} {} {}\n", p[0], p[1], p[2]);
+            }
+            for t in &mesh.faces {
+                obj += &format!("f {} {} {}\n", t[0] + 1, t[1] + 1, t[2] + 1);
+            }
+            std::fs::write(dense.join("val").join(format!("{stem}.obj")), obj).unwrap();
+            let txt: String = labels.iter().map(|l| format!("{l}\n")).collect();
+            std::fs::write(dense.join("val").join(format!("{stem}.txt")), txt).unwrap();
+            count += 1;
+        }
+    }
+    assert_eq!(count, 5, "two training and three test fixture bodies");
+    let info = met::builtin::find("human").unwrap().info().unwrap();
+    let out = tmp.path().join("dense_prep");
+    let (e, h, k) = (
+        info.prep.eigenvectors.to_string(),
+        info.prep.hks.to_string(),
+        info.prep.hks_basis.to_string(),
+    );
+    ok(&[
+        "prep",
+        dense.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--eigenvectors",
+        &e,
+        "--hks",
+        &h,
+        "--hks-basis",
+        &k,
+    ]);
+    let report = ok(&[
+        "eval",
+        "--model",
+        "human",
+        "--split",
+        "val",
+        "--data",
+        out.to_str().unwrap(),
+    ]);
+    let scores = per_mesh(&serde_json::from_str(&report).unwrap());
+    eprintln!("human, dense bodies: {scores:?}");
+    assert_eq!(scores.len(), 5);
+    for (source, acc) in &scores {
+        assert!(*acc >= 0.85, "human {source}: {acc} (all: {scores:?})");
+    }
+    let mean = scores.iter().map(|m| m.1).sum::<f64>() / scores.len() as f64;
+    assert!(
+        mean >= 0.89,
+        "human, dense bodies: mean {mean} ({scores:?})"
+    );
 }
 
 /// Every built-in labels a large mesh (an original COSEG chair, simplified on the way), the
@@ -380,11 +473,14 @@ fn eval_up_auto_undoes_turn_axes() {
 
 /// `met eval --turn any` (each mesh turned by a uniform random rotation, so stood on no file
 /// axis) with `--up auto`, which also tries the surface's principal axes, gives the human model
-/// back its unturned score on its two fixture training bodies (within a point), where the six
-/// axes alone (`--up axes`) lose more than a point; auto names a direction, not an axis.
-/// One heading (not the model's four): the up choice is what is tested, and four headings made
-/// this the slowest test of the suite (112 s). Measured at 05f126e (release): plain 95.73, axes 93.53,
-/// auto 95.30 with one heading; 95.78, 93.76, 95.71 with four.
+/// back its unturned score on its two fixture training bodies (within a point), which the
+/// bodies turned and labelled the files' way up (`--up y`) lose; auto names a direction, not an
+/// axis. One heading (not the model's four): the up choice is what is tested, and four headings
+/// made this the slowest test of the suite (112 s). Measured at 05f126e (release): plain 95.73,
+/// the six axes alone (`--up axes`) 93.53, auto 95.30 with one heading. Since the small members
+/// train on re-tessellated copies (session 37) the six axes lose little on these two (plain
+/// 94.49, axes 94.34, auto 94.24; turned and labelled y-up 91.92), so the test holds auto's
+/// recovery, the loss without it and auto's direction.
 #[test]
 fn eval_up_auto_undoes_turn_any_with_principal_axes() {
     let tmp = tempfile::tempdir().unwrap();
@@ -408,11 +504,11 @@ fn eval_up_auto_undoes_turn_any_with_principal_axes() {
     let acc = |r: &serde_json::Value| r["area_accuracy"].as_f64().unwrap();
     let plain = acc(&eval(&["--up", "y"]));
     let any = ["--turn", "any", "--turn-seed", "0"];
-    let axes = acc(&eval(&[&any[..], &["--up", "axes"]].concat()));
+    let files_way = acc(&eval(&[&any[..], &["--up", "y"]].concat()));
     let auto = eval(&[&any[..], &["--up", "auto"]].concat());
     assert!(
-        (acc(&auto) - plain).abs() < 0.01 && axes < acc(&auto) - 0.01,
-        "auto {} axes {axes} plain {plain}",
+        (acc(&auto) - plain).abs() < 0.01 && files_way < plain - 0.015,
+        "auto {} turned, labelled y-up {files_way}, plain {plain}",
         acc(&auto)
     );
     for m in auto["per_mesh"].as_array().unwrap() {
