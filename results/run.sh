@@ -916,7 +916,7 @@ cp "$WORK/runs/coseg_vases_l4_s1/best/model.safetensors" models/vases/1/model.sa
 # validation: on 60 held-out meshes the recipes' last epochs were as good as their middle ones):
 # the same runs go on to their schedules' ends (R1's --stop-at 34 / 44 / 56 runs, continued with
 # `--resume`, are these runs: tests/train_resume.rs holds a resumed run equal to an uninterrupted
-# one), chairs 98.43% -> 99.41%:
+# one), chairs 98.43% -> 99.41%, vases 97.43% -> 97.83%:
 all_train() { # held-out manifest, output: the same with its val meshes trained on too
   python3 - "$1" "$2" <<'PY'
 import json, os, sys
@@ -931,9 +931,9 @@ all_train "$WORK/prep/coseg_vases_l4_fv" "$WORK/prep/coseg_vases_l4_all"
 "$MET" train --data "$WORK/prep/coseg_chairs_all" --out "$WORK/runs/coseg_chairs_all" "${base[@]}" --rotate up \
   --stretch 0.15 --epochs 80 --val-split val -j 1
 "$MET" train --data "$WORK/prep/coseg_vases_l4_all" --out "$WORK/runs/coseg_vases_all_s0" "${base[@]}" --rotate up \
-  --stretch 0.15 --epochs 150 --val-split val -j 1 --stop-at 44
+  --stretch 0.15 --epochs 150 --val-split val -j 1
 "$MET" train --data "$WORK/prep/coseg_vases_l4_all" --out "$WORK/runs/coseg_vases_all_s1" "${base1[@]}" --rotate up \
-  --stretch 0.15 --epochs 150 --val-split val -j 1 --stop-at 56
+  --stretch 0.15 --epochs 150 --val-split val -j 1
 target/release/examples/make_ensemble --out "$WORK/runs/coseg_vases_all_pair/ensemble" \
   "$WORK/runs/coseg_vases_all_s0/last" "$WORK/runs/coseg_vases_all_s1/last"
 cp "$WORK/runs/coseg_vases_all_s0/metrics.jsonl" "$WORK/runs/coseg_vases_all_pair/metrics.jsonl"
