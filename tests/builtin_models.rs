@@ -73,13 +73,18 @@ fn ok(args: &[&str]) -> String {
 /// The fixture meshes of `set` prepared with the prep settings of its built-in model (the
 /// number of eigenvectors and lambda differ between models).
 fn prep(set: &str, dir: &Path) -> PathBuf {
-    let src = root().join("fixtures/meshcnn").join(set);
-    let out = dir.join(set);
     let name = MODELS
         .iter()
         .find(|m| m.1 == set)
         .expect("a built-in set")
         .0;
+    let out = dir.join(set);
+    prep_for(name, &root().join("fixtures/meshcnn").join(set), &out);
+    out
+}
+
+/// `met prep SRC -o OUT` with the feature settings of the built-in model `name`.
+fn prep_for(name: &str, src: &Path, out: &Path) {
     let info = met::builtin::find(name).unwrap().info().unwrap();
     let (e, h, b, l) = (
         info.prep.eigenvectors.to_string(),
@@ -99,7 +104,6 @@ fn prep(set: &str, dir: &Path) -> PathBuf {
         &l,
     ];
     ok(&[&["prep", src, "-o", out_s][..], &flags].concat());
-    out
 }
 
 #[test]
@@ -294,25 +298,8 @@ fn human_builtin_labels_dense_re_tessellated_bodies() {
         }
     }
     assert_eq!(count, 5, "two training and three test fixture bodies");
-    let info = met::builtin::find("human").unwrap().info().unwrap();
     let out = tmp.path().join("dense_prep");
-    let (e, h, k) = (
-        info.prep.eigenvectors.to_string(),
-        info.prep.hks.to_string(),
-        info.prep.hks_basis.to_string(),
-    );
-    ok(&[
-        "prep",
-        dense.to_str().unwrap(),
-        "-o",
-        out.to_str().unwrap(),
-        "--eigenvectors",
-        &e,
-        "--hks",
-        &h,
-        "--hks-basis",
-        &k,
-    ]);
+    prep_for("human", &dense, &out);
     let report = ok(&[
         "eval",
         "--model",

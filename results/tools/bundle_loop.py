@@ -7,7 +7,7 @@ Plain Python (no numpy): results/run.sh calls it; met itself does not need it.
 Usage: bundle_loop.py LEVELS OUT_DIR BUNDLE..."""
 import os, sys
 sys.path.insert(0, os.path.dirname(__file__))
-from bundle_subdivide import read  # noqa
+from bundle_subdivide import main  # noqa
 
 def loop(verts, faces, labels):
     edge_opp = {}
@@ -44,16 +44,4 @@ def loop(verts, faces, labels):
     return new, nf, nl
 
 if __name__ == "__main__":
-    levels, out = int(sys.argv[1]), sys.argv[2]
-    os.makedirs(out, exist_ok=True)
-    for p in sys.argv[3:]:
-        v, f, l = read(p)
-        for _ in range(levels):
-            v, f, l = loop(v, f, l)
-        stem = os.path.basename(p)[:-len(".safetensors")]
-        with open(os.path.join(out, stem + ".obj"), "w") as o:
-            o.write("".join("v %.7f %.7f %.7f\n" % x for x in v))
-            o.write("".join("f %d %d %d\n" % (a + 1, b + 1, c + 1) for a, b, c in f))
-        with open(os.path.join(out, stem + ".txt"), "w") as o:
-            o.write("".join("%d\n" % x for x in l))
-    print(len(sys.argv) - 3, "meshes,", len(f), "faces in the last")
+    main(loop, sys.argv[1:])

@@ -28,17 +28,22 @@ def subdivide(verts, faces, labels):
         nf += [(a, ab, ca), (ab, b, bc), (ca, bc, c), (ab, bc, ca)]; nl += [l] * 4
     return verts, nf, nl
 
-if __name__ == "__main__":
-    levels, out = int(sys.argv[1]), sys.argv[2]
+def main(step, argv):
+    """argv = LEVELS OUT_DIR BUNDLE...: each bundle's mesh through `step` LEVELS times, written
+    as OUT_DIR/<stem>.obj and <stem>.txt (one 0-based label a face)."""
+    levels, out = int(argv[0]), argv[1]
     os.makedirs(out, exist_ok=True)
-    for p in sys.argv[3:]:
+    for p in argv[2:]:
         v, f, l = read(p)
         for _ in range(levels):
-            v, f, l = subdivide(v, f, l)
+            v, f, l = step(v, f, l)
         stem = os.path.basename(p)[:-len(".safetensors")]
         with open(os.path.join(out, stem + ".obj"), "w") as o:
             o.write("".join("v %.7f %.7f %.7f\n" % x for x in v))
             o.write("".join("f %d %d %d\n" % (a + 1, b + 1, c + 1) for a, b, c in f))
         with open(os.path.join(out, stem + ".txt"), "w") as o:
             o.write("".join("%d\n" % x for x in l))
-    print(len(sys.argv) - 3, "meshes,", len(f), "faces in the last")
+    print(len(argv) - 2, "meshes,", len(f), "faces in the last")
+
+if __name__ == "__main__":
+    main(subdivide, sys.argv[1:])
